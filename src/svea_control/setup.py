@@ -1,0 +1,47 @@
+import os
+
+from setuptools import find_packages, setup
+
+package_name = "svea_control"
+
+# `config` here is a relative symlink to the repository's top-level config/
+# (../../config). pip (in-tree build) and colcon both run this file with the
+# package directory as cwd, so the paths below stay relative to it, as
+# data_files requires.
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+def config_data_files(src="config"):
+    """One data_files entry per folder under config/, subfolders preserved."""
+    entries = []
+    root = os.path.join(HERE, src)
+    for dirpath, dirnames, filenames in os.walk(root, followlinks=True):
+        dirnames[:] = sorted(d for d in dirnames if d != "__pycache__" and not d.startswith("."))
+        files = sorted(f for f in filenames if not f.startswith(".") and not f.endswith((".pyc", "~")))
+        if not files:
+            continue
+        rel = os.path.relpath(dirpath, HERE)  # config or config/sub/...
+        entries.append((os.path.join("share", package_name, rel), [os.path.join(rel, f) for f in files]))
+    return entries
+
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*", "tests", "tests.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ]
+    + config_data_files(),
+    zip_safe=True,
+    maintainer="svea maintainers",
+    maintainer_email="maintainers@svea.invalid",
+    description="svea control: passive impedance control of SEA/SvEA joints through an inner torque loop (ROS-free core, tools, nodes).",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "svea-gains = svea_control.cli.gains:main",
+        ],
+    },
+)

@@ -1,0 +1,153 @@
+"""``svea-gains``: check torque/impedance gains against the passivity conditions.
+
+    svea-gains check --actuator svea --B 1.62 --Kj 400 --Dj 10 --Kp 100 --Kd 20 \\
+        --sigma 21.5443 --json -
+
+prints (or writes) ``{"sufficient_condition", "margin", "hurwitz", "positive_real",
+"gains": {"L_d", "L_p", "L_i"}, ...}``.  The TC-DF law of the actuator is checked:
+SEA TC-DF (10)+(12) against (25)-(27), SvEA TC-DF (16)+(18) against (39); the
+exact verdict (Hurwitz torque loop, positive real (-qdot -> tau_j - tau_g)) is
+reported beside it.  Vector values (one per joint) are comma separated.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any, Sequence
+
+from svea_control.core import (ActuatorParams, ConfigError, ImpedanceGains, TorqueGains, exact_check,
+                               gains_from_sigma, sigma_min, sufficient_condition)
+
+LAW = {"sea": "sea_tc_df", "svea": "svea_tc_df"}
+FLAG = {"actuator.B": "--B", "actuator.K_j": "--Kj", "actuator.D_j": "--Dj", "impedance.K_p": "--Kp",
+        "impedance.K_d": "--Kd", "torque.sigma": "--sigma", "torque.L_d": "--Ld", "torque.L_p": "--Lp",
+        "torque.L_i": "--Li"}
+
+
+def _flag_name(exc: ConfigError) -> str:
+    """'actuator.K_j[0]: ...' -> '--Kj (actuator.K_j[0]): ...'."""
+    base = exc.name.split("[")[0]
+    return f"{FLAG[base]} ({exc.name}): {exc.message}" if base in FLAG else str(exc)
+
+
+def _floats(text: str) -> list[float]:
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number or comma-separated numbers, got {text!r}") from None
+    return vals
+
+
+def _scalar_or_list(values: Sequence[float]) -> Any:
+    vals = [None if not math.isfinite(v) else v for v in values]
+    return vals[0] if len(vals) == 1 else vals
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="svea-gains", description=__doc__.split("\n\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    c = sub.add_parser("check", help="sufficient condition and exact passivity verdict for one gain set")
+    c.add_argument("--actuator", choices=sorted(LAW), required=True, help="sea (D_j = 0) or svea (D_j > 0)")
+    c.add_argument("--B", type=_floats, required=True, help="motor inertia, link side [kg m^2]")
+    c.add_argument("--Kj", type=_floats, required=True, help="joint stiffness K_j [Nm/rad]")
+    c.add_argument("--Dj", type=_floats, default=None, help="joint viscosity D_j [Nm s/rad] (svea only)")
+    c.add_argument("--Kp", type=_floats, required=True, help="impedance stiffness K_p [Nm/rad]")
+    c.add_argument("--Kd", type=_floats, required=True, help="impedance damping K_d [Nm s/rad]")
+    g = c.add_mutually_exclusive_group(required=True)
+    g.add_argument("--sigma", type=_floats, help="tuning parameter of (46)/(47)")
+    g.add_argument("--Lp", type=_floats, help="explicit torque-loop P gain (with --Li, and --Ld for sea)")
+    c.add_argument("--Ld", type=_floats, default=None, help="torque-loop D gain (sea only)")
+    c.add_argument("--Li", type=_floats, default=None, help="torque-loop I gain (0: PD/P variant)")
+    c.add_argument("--json", metavar="PATH", default=None, help="write the verdict as JSON to PATH ('-': stdout)")
+    c.add_argument("--strict", action="store_true", help="exit 1 unless the sufficient condition holds")
+    return p
+
+
+def check(args: argparse.Namespace) -> dict[str, Any]:
+    """Evaluate one gain set; raises ConfigError on bad input."""
+    law = LAW[args.actuator]
+    if args.actuator == "sea":
+        if args.Dj is not None and any(v != 0.0 for v in args.Dj):
+            raise ConfigError("--Dj", "an SEA has D_j = 0; use --actuator svea for a viscous joint")
+        dj: Sequence[float] = [0.0]
+    else:
+        if args.Dj is None:
+            raise ConfigError("--Dj", "required for --actuator svea")
+        dj = args.Dj
+        if any(v <= 0.0 for v in dj if math.isfinite(v)):
+            raise ConfigError("--Dj", f"svea_tc_df needs D_j > 0 (D_j = 0 is an SEA), got {args.Dj}")
+    n = max(len(v) for v in (args.B, args.Kj, dj, args.Kp, args.Kd))
+    act = ActuatorParams.create(B=args.B, K_j=args.Kj, D_j=dj, n=n)
+    imp = ImpedanceGains.create(args.Kp, args.Kd, n=n)
+    if args.sigma is not None:
+        if args.Ld is not None or args.Li is not None:
+            raise ConfigError("--sigma", "give --sigma or explicit --Ld/--Lp/--Li, not both")
+        tg = gains_from_sigma(law, act, args.sigma)
+    else:
+        if law == "svea_tc_df" and args.Ld is not None and any(v != 0.0 for v in args.Ld):
+            raise ConfigError("--Ld", "SvEA TC-DF (18) has no D-term")
+        if law == "sea_tc_df" and args.Ld is None:
+            raise ConfigError("--Ld", "required for --actuator sea with explicit gains")
+        kw = dict(L_p=args.Lp, L_i=args.Li if args.Li is not None else 0.0)
+        if law == "sea_tc_df":
+            kw["L_d"] = args.Ld
+        tg = TorqueGains.create(law, n=n, **kw)
+    cond = sufficient_condition(act, imp, tg)
+    ex = exact_check(act, imp, tg)
+    smin = sigma_min(law, act, imp)
+    return {
+        "sufficient_condition": cond.satisfied,
+        "margin": cond.margin,
+        "hurwitz": ex.hurwitz,
+        "positive_real": ex.positive_real,
+        "gains": {"L_d": _scalar_or_list(tg.L_d), "L_p": _scalar_or_list(tg.L_p), "L_i": _scalar_or_list(tg.L_i)},
+        "law": law,
+        "conditions": {k: _scalar_or_list(v) for k, v in cond.values.items()},
+        "condition_margins": {k: _scalar_or_list(v) for k, v in cond.margins.items()},
+        "worst_condition": cond.worst,
+        "torque_poles_max_real": _scalar_or_list(ex.torque_poles_max_real),
+        "pr_index": _scalar_or_list(ex.pr_index),
+        "sigma_min": smin if math.isfinite(smin) else None,
+    }
+
+
+def _summary(r: dict[str, Any]) -> str:
+    yes = {True: "yes", False: "NO"}
+    lines = [
+        f"law                   {r['law']}",
+        f"gains                 L_d={r['gains']['L_d']}  L_p={r['gains']['L_p']}  L_i={r['gains']['L_i']}",
+        f"sufficient condition  {yes[r['sufficient_condition']]}  (worst {r['worst_condition']}, "
+        f"relative margin {r['margin']:+.4f})",
+        f"torque loop Hurwitz   {yes[r['hurwitz']]}  (slowest pole real part {r['torque_poles_max_real']})",
+        f"positive real         {yes[r['positive_real']]}",
+    ]
+    if r["sigma_min"] is not None:
+        lines.append(f"sigma_min (tuning rule) {r['sigma_min']:.4f}")
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        result = check(args)
+    except ConfigError as exc:
+        parser.exit(2, f"svea-gains: error: {_flag_name(exc)}\n")
+    if args.json == "-":
+        json.dump(result, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    else:
+        print(_summary(result))
+        if args.json:
+            with open(args.json, "w") as fh:
+                json.dump(result, fh, indent=2)
+    if args.strict and not result["sufficient_condition"]:
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

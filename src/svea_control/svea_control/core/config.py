@@ -1,0 +1,185 @@
+"""Loading the YAML files in ``config/`` into the typed parameter sets.
+
+A *system* file describes the hardware (``actuator``, ``gravity``, and a ``plant``
+section that only the simulator reads); a *controller* file the gains
+(``impedance``, ``torque``) and the ``signal`` chain.  Unknown keys, missing
+keys, NaN and out-of-range values raise :class:`ConfigError` naming the key.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from .params import (ActuatorParams, ConfigError, GravityParams, ImpedanceGains, SignalChainParams,
+                     TorqueGains, require_keys)
+from .signals import ARCSEC
+from .tuning import gains_from_sigma
+
+
+def load_yaml(path: str | Path) -> dict[str, Any]:
+    """Read one YAML mapping; a missing file or a non-mapping is a ConfigError."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise ConfigError(str(p), f"cannot read config file: {exc.strerror}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(str(p), f"invalid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(str(p), "expected a mapping at the top level")
+    return data
+
+
+def _section(d: Mapping[str, Any], key: str, required: bool = True) -> Mapping[str, Any]:
+    if key not in d:
+        if required:
+            raise ConfigError(key, "missing section")
+        return {}
+    v = d[key]
+    if not isinstance(v, Mapping):
+        raise ConfigError(key, f"expected a mapping, got {type(v).__name__}")
+    return v
+
+
+def _n_joints(d: Mapping[str, Any]) -> int:
+    n = d.get("joints", 1)
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ConfigError("joints", f"expected a positive integer, got {n!r}")
+    return n
+
+
+@dataclass(frozen=True)
+class SystemConfig:
+    """The hardware description: actuator, gravity and the raw plant section."""
+
+    n: int
+    actuator: ActuatorParams
+    gravity: GravityParams
+    plant: Mapping[str, Any]
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Gains of both loops and the signal chain."""
+
+    impedance: ImpedanceGains
+    torque: TorqueGains
+    signal: SignalChainParams
+
+
+def system_from_dict(d: Mapping[str, Any]) -> SystemConfig:
+    """Validate a system mapping (see module docstring)."""
+    require_keys("", d, ("joints", "actuator", "gravity", "plant", "description"))
+    n = _n_joints(d)
+    a = _section(d, "actuator")
+    require_keys("actuator", a, ("B", "K_j", "D_j", "tau_m_max"))
+    for k in ("B", "K_j"):
+        if k not in a:
+            raise ConfigError(f"actuator.{k}", "missing")
+    actuator = ActuatorParams.create(a["B"], a["K_j"], a.get("D_j", 0.0), a.get("tau_m_max", math.inf), n=n)
+    g = _section(d, "gravity", required=False)
+    require_keys("gravity", g, ("model", "m", "l", "g"))
+    gravity = GravityParams.create(**dict(g), n=n)
+    plant = _section(d, "plant", required=False)
+    return SystemConfig(n, actuator, gravity, plant)
+
+
+def signal_from_dict(s: Mapping[str, Any]) -> SignalChainParams:
+    """``encoder_resolution_arcsec`` is accepted as a convenience for encoders."""
+    require_keys("signal", s, ("rate_hz", "encoder_resolution", "encoder_resolution_arcsec",
+                               "tau_j_resolution", "fc_qdot", "fc_qddot", "fc_thetadot",
+                               "fc_tau_j_dot", "delay_samples"))
+    kw = dict(s)
+    if "encoder_resolution_arcsec" in kw:
+        if "encoder_resolution" in kw:
+            raise ConfigError("signal.encoder_resolution", "give encoder_resolution or _arcsec, not both")
+        v = kw.pop("encoder_resolution_arcsec")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            raise ConfigError("signal.encoder_resolution_arcsec", f"must be a finite number >= 0, got {v!r}")
+        kw["encoder_resolution"] = float(v) * ARCSEC
+    for k in ("rate_hz", "encoder_resolution", "tau_j_resolution", "fc_qdot", "fc_qddot",
+              "fc_thetadot", "fc_tau_j_dot"):
+        if k in kw and kw[k] is not None:
+            if isinstance(kw[k], bool) or not isinstance(kw[k], (int, float)):
+                raise ConfigError(f"signal.{k}", f"expected a number, got {kw[k]!r}")
+            kw[k] = float(kw[k])
+    return SignalChainParams(**kw)
+
+
+def torque_from_dict(t: Mapping[str, Any], actuator: ActuatorParams) -> TorqueGains:
+    """Explicit L gains, or ``sigma`` with the tuning rules (46)/(47) -- not both."""
+    require_keys("torque", t, ("law", "sigma", "L_d", "L_p", "L_i", "P_w", "I_w", "load_comp", "gravity_ff"))
+    if "law" not in t:
+        raise ConfigError("torque.law", "missing")
+    law = t["law"]
+    common = {k: t[k] for k in ("load_comp", "gravity_ff") if k in t}
+    explicit = [k for k in ("L_d", "L_p", "L_i") if k in t]
+    if "sigma" in t:
+        if explicit:
+            raise ConfigError(f"torque.{explicit[0]}", "give either sigma (tuning rule) or explicit L gains, not both")
+        if law == "svea_tc_vs" and "I_w" in t:
+            raise ConfigError("torque.I_w", "svea_tc_vs tuned from sigma sets I_w = sigma*P_w; do not give I_w")
+        return gains_from_sigma(law, actuator, t["sigma"], P_w=t.get("P_w"), I_w=t.get("I_w"), **common)
+    gains = {k: t[k] for k in ("L_d", "L_p", "L_i", "P_w", "I_w") if k in t}
+    return TorqueGains.create(law, **gains, **common, n=actuator.n)
+
+
+def controller_from_dict(d: Mapping[str, Any], actuator: ActuatorParams) -> ControllerConfig:
+    """Validate a controller mapping against the actuator it will drive."""
+    require_keys("", d, ("impedance", "torque", "signal", "description"))
+    imp = _section(d, "impedance")
+    require_keys("impedance", imp, ("K_p", "K_d"))
+    for k in ("K_p", "K_d"):
+        if k not in imp:
+            raise ConfigError(f"impedance.{k}", "missing")
+    impedance = ImpedanceGains.create(imp["K_p"], imp["K_d"], n=actuator.n)
+    torque = torque_from_dict(_section(d, "torque"), actuator)
+    if torque.law in ("svea_tc_df", "svea_tc_vs") and actuator.is_sea:
+        raise ConfigError("actuator.D_j", f"{torque.law} needs a viscous joint (D_j > 0)")
+    signal = signal_from_dict(_section(d, "signal", required=False))
+    return ControllerConfig(impedance, torque, signal)
+
+
+def load_system(path: str | Path) -> SystemConfig:
+    """Load a system YAML file."""
+    try:
+        return system_from_dict(load_yaml(path))
+    except ConfigError as exc:
+        raise ConfigError(f"{Path(path).name}: {exc.name}", exc.message) from None
+
+
+def load_controller(path: str | Path, actuator: ActuatorParams) -> ControllerConfig:
+    """Load a controller YAML file for the given actuator."""
+    try:
+        return controller_from_dict(load_yaml(path), actuator)
+    except ConfigError as exc:
+        raise ConfigError(f"{Path(path).name}: {exc.name}", exc.message) from None
+
+
+def config_dir() -> Path:
+    """The shipped ``config/`` folder: the installed share copy, else the repository's."""
+    import sys
+
+    share = Path(sys.prefix) / "share" / "svea_control" / "config"
+    if (share / "systems").is_dir():
+        return share
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        cand = Path(get_package_share_directory("svea_control")) / "config"
+        if (cand / "systems").is_dir():
+            return cand
+    except Exception:  # noqa: BLE001 - no ament index: look beside the sources
+        pass
+    for parent in Path(__file__).resolve().parents:
+        cand = parent / "config"
+        if (cand / "systems").is_dir():
+            return cand
+    raise ConfigError("config", "cannot find the svea config folder (share/svea_control/config)")

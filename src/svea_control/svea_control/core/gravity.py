@@ -1,0 +1,56 @@
+"""Gravity models tau_g(q) for the impedance law (6) and the feed-forward terms of
+(10), (16) and (44), with the time derivatives those terms need."""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from .params import GravityParams
+
+
+class GravityModel(Protocol):
+    """tau_g and its first two time derivatives along a trajectory."""
+
+    def tau_g(self, q: np.ndarray) -> np.ndarray: ...
+
+    def tau_g_dot(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray: ...
+
+    def tau_g_ddot(self, q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray) -> np.ndarray: ...
+
+
+class NoGravity:
+    """tau_g = 0 (the gravity-free examples of Sec. V)."""
+
+    def tau_g(self, q: np.ndarray) -> np.ndarray:
+        return np.zeros(np.shape(q))
+
+    def tau_g_dot(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        return np.zeros(np.shape(q))
+
+    def tau_g_ddot(self, q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray) -> np.ndarray:
+        return np.zeros(np.shape(q))
+
+
+class PendulumGravity:
+    """Per-joint pendulum tau_g = m*g*l*sin(q), q = 0 hanging down."""
+
+    def __init__(self, m: np.ndarray, l: np.ndarray, g: float = 9.81) -> None:
+        self.mgl = np.asarray(m, dtype=float) * np.asarray(l, dtype=float) * float(g)
+
+    def tau_g(self, q: np.ndarray) -> np.ndarray:
+        return self.mgl * np.sin(q)
+
+    def tau_g_dot(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        return self.mgl * np.cos(q) * qdot
+
+    def tau_g_ddot(self, q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray) -> np.ndarray:
+        return self.mgl * (np.cos(q) * qddot - np.sin(q) * qdot * qdot)
+
+
+def make_gravity(params: GravityParams) -> GravityModel:
+    """Build the model a :class:`GravityParams` selects."""
+    if params.model == "pendulum":
+        return PendulumGravity(params.m, params.l, params.g)
+    return NoGravity()

@@ -1,0 +1,38 @@
+"""Link-side impedance law (6): PD plus gravity compensation."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .gravity import GravityModel, NoGravity
+from .params import ImpedanceGains
+
+
+class ImpedanceController:
+    """tau_d = K_p (q_d - q) - K_d qdot + tau_g(q)   (6).
+
+    Also returns d(tau_d)/dt = -K_p qdot - K_d qddot + d(tau_g)/dt for q_d piecewise
+    constant; this is the term whose K_d*qddot part the SEA TC-DF amplifies by L_d (36).
+    """
+
+    def __init__(self, gains: ImpedanceGains, gravity: GravityModel | None = None) -> None:
+        self.gains = gains
+        self.gravity: GravityModel = gravity if gravity is not None else NoGravity()
+
+    def set_gains(self, gains: ImpedanceGains) -> None:
+        """Swap gains at a cycle boundary (the law is static: no state to carry)."""
+        if gains.n != self.gains.n:
+            raise ValueError(f"gain vector length {gains.n} != joint count {self.gains.n}")
+        self.gains = gains
+
+    def tau_pd(self, q: np.ndarray, qdot: np.ndarray, q_d: np.ndarray) -> np.ndarray:
+        """The PD part tau_pd of (6)."""
+        return self.gains.K_p * (q_d - q) - self.gains.K_d * qdot
+
+    def tau_d(self, q: np.ndarray, qdot: np.ndarray, q_d: np.ndarray) -> np.ndarray:
+        """Desired joint torque (6)."""
+        return self.tau_pd(q, qdot, q_d) + self.gravity.tau_g(q)
+
+    def tau_d_dot(self, q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray) -> np.ndarray:
+        """Time derivative of (6) with q_d held constant."""
+        return -self.gains.K_p * qdot - self.gains.K_d * qddot + self.gravity.tau_g_dot(q, qdot)

@@ -1,0 +1,145 @@
+"""The discrete signal chain of Fig. 11: encoder quantisation, numerical
+differentiation, discretised first-order low-pass filters, saturation.
+
+All blocks act element-wise on arrays of shape ``(N,)`` and keep their state
+between calls; ``reset`` re-initialises them at a given value (bumpless start).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .params import SignalChainParams
+
+ARCSEC = math.pi / (180.0 * 3600.0)
+"""One arc second in radians (the 1 arcsec encoder of Sec. V-B)."""
+
+
+def quantize(x: np.ndarray, resolution: float) -> np.ndarray:
+    """Round to the nearest multiple of ``resolution`` (no-op for 0)."""
+    if resolution <= 0.0:
+        return np.asarray(x, dtype=float)
+    return np.round(np.asarray(x) / resolution) * resolution
+
+
+def saturate(x: np.ndarray, limit: np.ndarray) -> np.ndarray:
+    """Symmetric saturation to +-limit (motor torque limit, Table II)."""
+    return np.clip(x, -limit, limit)
+
+
+class LowPass:
+    """First-order low-pass y' = 2*pi*fc*(x - y), discretised exactly for a
+    zero-order-held input: y_k = y_{k-1} + a (x_k - y_{k-1}), a = 1 - exp(-2 pi fc T).
+
+    ``fc=None`` makes it a pass-through.
+    """
+
+    def __init__(self, fc: float | None, dt: float, n: int) -> None:
+        self.fc = fc
+        self.alpha = 1.0 if fc is None else 1.0 - math.exp(-2.0 * math.pi * fc * dt)
+        self.y = np.zeros(n)
+        self._primed = False
+
+    def reset(self, value: np.ndarray | float = 0.0) -> None:
+        self.y = np.broadcast_to(np.asarray(value, dtype=float), self.y.shape).copy()
+        self._primed = True
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        if not self._primed:
+            self.reset(x)
+            return self.y.copy()
+        self.y = self.y + self.alpha * (x - self.y)
+        return self.y.copy()
+
+
+class Differentiator:
+    """Backward difference (x_k - x_{k-1}) / T, zero on the first sample."""
+
+    def __init__(self, dt: float, n: int) -> None:
+        self.dt = dt
+        self.prev = np.zeros(n)
+        self._primed = False
+
+    def reset(self, value: np.ndarray | float = 0.0) -> None:
+        self.prev = np.broadcast_to(np.asarray(value, dtype=float), self.prev.shape).copy()
+        self._primed = True
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        if not self._primed:
+            self.reset(x)
+        d = (x - self.prev) / self.dt
+        self.prev = x.copy()
+        return d
+
+
+class FilteredDerivative:
+    """Differentiator followed by a first-order low-pass (the filtered numerical
+    derivative of Fig. 11)."""
+
+    def __init__(self, fc: float | None, dt: float, n: int) -> None:
+        self.diff = Differentiator(dt, n)
+        self.lpf = LowPass(fc, dt, n)
+
+    def reset(self, x0: np.ndarray | float = 0.0, xdot0: np.ndarray | float = 0.0) -> None:
+        self.diff.reset(x0)
+        self.lpf.reset(xdot0)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        return self.lpf(self.diff(x))
+
+
+@dataclass
+class JointEstimate:
+    """Signals a controller uses (subscript c in Fig. 11), shape (N,) each."""
+
+    q: np.ndarray
+    qdot: np.ndarray
+    qddot: np.ndarray
+    theta: np.ndarray
+    thetadot: np.ndarray
+    tau_j: np.ndarray
+    tau_j_dot: np.ndarray
+
+
+class SignalChain:
+    """Fig. 11: quantised encoders -> numerical derivatives -> low-pass filters.
+
+    qdot_c and thetadot_c are filtered backward differences of the quantised
+    positions; qddot_c is the filtered difference of qdot_c (the double derivative
+    of q); tau_j_dot_c the filtered difference of the measured joint torque.
+    """
+
+    def __init__(self, params: SignalChainParams, n: int) -> None:
+        self.params = params
+        dt = params.dt
+        self.n = n
+        self._qdot = FilteredDerivative(params.fc_qdot, dt, n)
+        self._qddot = FilteredDerivative(params.fc_qddot, dt, n)
+        self._thetadot = FilteredDerivative(params.fc_thetadot, dt, n)
+        self._tau_j_dot = FilteredDerivative(params.fc_tau_j_dot, dt, n)
+
+    def reset(self, q: np.ndarray, theta: np.ndarray, tau_j: np.ndarray) -> None:
+        """Start at rest at the given measured values (no derivative kick)."""
+        z = np.zeros(self.n)
+        self._qdot.reset(quantize(q, self.params.encoder_resolution), z)
+        self._qddot.reset(z, z)
+        self._thetadot.reset(quantize(theta, self.params.encoder_resolution), z)
+        self._tau_j_dot.reset(quantize(tau_j, self.params.tau_j_resolution), z)
+
+    def measure(self, q: np.ndarray, theta: np.ndarray, tau_j: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Quantise raw positions and torque as the encoders/sensor would."""
+        p = self.params
+        return (quantize(q, p.encoder_resolution), quantize(theta, p.encoder_resolution),
+                quantize(tau_j, p.tau_j_resolution))
+
+    def update(self, q_m: np.ndarray, theta_m: np.ndarray, tau_j_m: np.ndarray) -> JointEstimate:
+        """One sample of already-measured signals -> controller signals."""
+        qdot = self._qdot(q_m)
+        qddot = self._qddot(qdot)
+        thetadot = self._thetadot(theta_m)
+        tau_j_dot = self._tau_j_dot(tau_j_m)
+        return JointEstimate(q_m, qdot, qddot, theta_m, thetadot, tau_j_m, tau_j_dot)

@@ -1,0 +1,158 @@
+"""Common interface of the inner torque loops.
+
+Each law is written once in continuous-time form -- an output map
+``tau_m = output(x, inp)`` and a state derivative ``xdot = derivative(x, inp)`` --
+so that the same code serves the discrete controller (``step``, exponential-Euler
+integration at the control period, anti-windup, saturation) and the ideal
+continuous-rate simulation of Sec. V-A (the simulator integrates ``x`` with the
+plant).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from ..gravity import GravityModel, NoGravity
+from ..params import ActuatorParams, ConfigError, TorqueGains
+from ..signals import JointEstimate, saturate
+
+
+@dataclass
+class TorqueLoopInput:
+    """What a torque loop sees in one cycle: the controller-side joint signals
+    and the desired joint torque tau_d (6) with its time derivative."""
+
+    est: JointEstimate
+    tau_d: np.ndarray
+    tau_d_dot: np.ndarray
+
+
+class TorqueController(ABC):
+    """One inner joint-torque loop for N joints.
+
+    :param actuator: B, K_j, D_j and the motor torque limit.
+    :param gains: gains of this law (``gains.law`` must match).
+    :param gravity: model for the tau_g feed-forward terms (ignored unless
+        ``gains.gravity_ff``).
+    """
+
+    law: ClassVar[str]
+    state_names: ClassVar[tuple[str, ...]]
+    #: states whose integration is frozen while the output saturates (anti-windup)
+    integrator_states: ClassVar[tuple[str, ...]]
+    #: the integrator state used to absorb a gain change (bumpless transfer)
+    bumpless_state: ClassVar[str | None] = None
+    requires_viscosity: ClassVar[bool] = False
+
+    def __init__(self, actuator: ActuatorParams, gains: TorqueGains,
+                 gravity: GravityModel | None = None) -> None:
+        self.actuator = actuator
+        self._check_gains(gains)
+        self.gains = gains
+        self.gravity: GravityModel = gravity if gravity is not None else NoGravity()
+        n = actuator.n
+        self.x = np.zeros((len(self.state_names), n))
+        self._int_rows = [self.state_names.index(s) for s in self.integrator_states]
+        self.tau_m_unsat = np.zeros(n)
+        self.saturated = np.zeros(n, dtype=bool)
+
+    # -- validation -------------------------------------------------------------------
+    def _check_gains(self, gains: TorqueGains) -> None:
+        if gains.law != self.law:
+            raise ConfigError("torque.law", f"gains are for {gains.law!r}, controller is {self.law!r}")
+        if gains.n != self.actuator.n:
+            raise ConfigError("torque", f"gains have {gains.n} joints, actuator has {self.actuator.n}")
+        if self.requires_viscosity:
+            zero = np.flatnonzero(self.actuator.D_j <= 0.0)
+            if zero.size:
+                raise ConfigError(f"actuator.D_j[{int(zero[0])}]",
+                                  f"{self.law} needs a viscous joint (D_j > 0); D_j = 0 is an SEA: "
+                                  "use sea_tc_df or sea_tc_vs")
+
+    # -- the law, continuous-time form -----------------------------------------------------
+    @abstractmethod
+    def output(self, x: np.ndarray, inp: TorqueLoopInput) -> np.ndarray:
+        """Unsaturated motor torque tau_m for controller state ``x``."""
+
+    @abstractmethod
+    def derivative(self, x: np.ndarray, inp: TorqueLoopInput) -> np.ndarray:
+        """dx/dt, same shape as ``x``."""
+
+    def decay_rates(self) -> np.ndarray:
+        """Self-decay rate a >= 0 of each state (x' = -a x + ...); 0 for integrators.
+
+        ``step`` integrates with exponential Euler so that stiff filter states stay
+        exact for a held input."""
+        return np.zeros_like(self.x)
+
+    def tau_g_ddot(self, est: JointEstimate) -> np.ndarray:
+        """Second time derivative of tau_g, or 0 when the feed-forward is off."""
+        if not self.gains.gravity_ff:
+            return np.zeros_like(est.q)
+        return self.gravity.tau_g_ddot(est.q, est.qdot, est.qddot)
+
+    # -- discrete controller ---------------------------------------------------------------
+    def reset(self) -> None:
+        """Zero all integrator and filter states."""
+        self.x[:] = 0.0
+
+    def step(self, inp: TorqueLoopInput, dt: float) -> np.ndarray:
+        """Compute the saturated motor torque for this cycle and advance the state by ``dt``.
+
+        Anti-windup: an integrator is frozen on the joints whose output saturates
+        while its input would push further into saturation (conditional integration).
+        """
+        tau_u = self.output(self.x, inp)
+        tau = saturate(tau_u, self.actuator.tau_m_max)
+        xdot = self.derivative(self.x, inp)
+        sat = tau != tau_u
+        if sat.any():
+            for r in self._int_rows:
+                push = sat & (np.sign(xdot[r]) == np.sign(tau_u))
+                xdot[r] = np.where(push, 0.0, xdot[r])
+        a = self.decay_rates()
+        with np.errstate(divide="ignore", invalid="ignore"):
+            h = np.where(a > 0.0, -np.expm1(-a * dt) / np.where(a > 0.0, a, 1.0), dt)
+        self.x = self.x + h * xdot
+        self.tau_m_unsat = tau_u
+        self.saturated = sat
+        return tau
+
+    # -- runtime tuning ----------------------------------------------------------------------
+    def set_gains(self, gains: TorqueGains, inp: TorqueLoopInput | None = None) -> None:
+        """Switch gains at a cycle boundary.
+
+        With ``inp`` (the current cycle's input) the transfer is bumpless: the
+        integrator named by ``bumpless_state`` is re-initialised so that the
+        unsaturated output is the same before and after the switch (possible on
+        joints where that integrator has a non-zero output gain under the new gains).
+        """
+        self._check_gains(gains)
+        if inp is None or self.bumpless_state is None:
+            self.gains = gains
+            return
+        before = self.output(self.x, inp)
+        self.gains = gains
+        after = self.output(self.x, inp)
+        r = self.state_names.index(self.bumpless_state)
+        k = self.output_gain(self.bumpless_state)
+        ok = k != 0.0
+        self.x[r] = np.where(ok, self.x[r] + (before - after) / np.where(ok, k, 1.0), self.x[r])
+
+    def output_gain(self, state: str) -> np.ndarray:
+        """d tau_m / d x[state] under the current gains (the output is affine in x)."""
+        r = self.state_names.index(state)
+        z = np.zeros(self.actuator.n)
+        dummy = TorqueLoopInput(JointEstimate(z, z, z, z, z, z, z), z, z)
+        x0 = np.zeros_like(self.x)
+        x1 = x0.copy()
+        x1[r] = 1.0
+        grav, self.gravity = self.gravity, NoGravity()
+        try:
+            return self.output(x1, dummy) - self.output(x0, dummy)
+        finally:
+            self.gravity = grav

@@ -1,0 +1,23 @@
+from setuptools import find_packages, setup
+
+package_name = "svea_sim"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*", "tests", "tests.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    zip_safe=True,
+    maintainer="svea maintainers",
+    maintainer_email="maintainers@svea.invalid",
+    description="svea simulator: the flexible-joint plant (3)-(5), the offline closed-loop simulator and the paper's scenarios.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "svea-sim = svea_sim.cli:main",
+        ],
+    },
+)

@@ -1,0 +1,242 @@
+"""``svea-sim``: the offline simulator's command line.
+
+    svea-sim sweep --ideal --ke 100,10000 --kj 100,200,300,400,500 --sigma 3,4,5,6,7,8 \\
+        --json sweep.json --plot fig8.png
+    svea-sim fig9 --json fig9.json --plot fig9.png
+    svea-sim collision --actuator svea --kd 20 --json svea.json --plot svea.png
+    svea-sim run --system table2_svea --controller sim_svea_tc_df --scenario main --json out.json
+    svea-sim demo --out runs/demo
+
+Every verdict is read off the simulated response (growth rate, bounce heights,
+saturation), never from the gain condition, which is reported beside it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from svea_control.core import ActuatorParams, ConfigError, ImpedanceGains, sigma_min
+
+from . import plots
+from .progress import ProgressBar
+from .runner import COLLISION_CONTROLLER, collision_summary, load_setup, run_setup, verdict_summary, with_overrides
+from .sweep import Example, grid_cells, run_cells
+
+
+def _floats(text: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return _jsonable(obj.item())
+    return obj
+
+
+def write_json(data: Any, path: str | None) -> None:
+    """Write to ``path`` ('-' for stdout); nothing when ``path`` is None."""
+    if path is None:
+        return
+    text = json.dumps(_jsonable(data), indent=2)
+    if path == "-":
+        sys.stdout.write(text + "\n")
+    else:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        Path(path).write_text(text + "\n")
+
+
+def _boundary(ke_values: Sequence[float], kj_values: Sequence[float], ex: Example) -> dict:
+    """The (48) boundary sigma_min(K_j) for the plot, from the core's condition."""
+    kj = np.linspace(min(kj_values) * 0.9, max(kj_values) * 1.1, 40)
+    imp = ImpedanceGains.create(ex.K_p, ex.K_d)
+    smin = np.array([sigma_min(ex.law, ActuatorParams.create(ex.B, k, ex.D_j), imp) for k in kj])
+    return {ke: (smin, kj) for ke in ke_values}
+
+
+def cmd_sweep(a: argparse.Namespace) -> dict:
+    ex = Example()
+    cells = grid_cells(a.ke, a.kj, a.sigma)
+    t0 = time.perf_counter()
+    rows, _ = run_cells(cells, duration=a.duration, dt=a.dt, ex=ex, ideal=a.ideal,
+                        progress=ProgressBar(f"sweep {len(cells)} cells"))
+    wall = time.perf_counter() - t0
+    write_json(rows, a.json)
+    if a.plot:
+        plots.plot_sweep(rows, _boundary(a.ke, a.kj, ex), a.plot)
+    n_st = sum(r["stable"] for r in rows)
+    n_cond = sum(r["condition"] for r in rows)
+    viol = sum(r["condition"] and not r["stable"] for r in rows)
+    _say(a, f"{len(rows)} cells in {wall:.1f} s: {n_st} stable, {n_cond} meet (48), "
+            f"{viol} meet (48) but are unstable")
+    return {"rows": rows, "wall_time_s": wall}
+
+
+def cmd_fig9(a: argparse.Namespace) -> dict:
+    cells = [(a.ke, a.kj, s) for s in a.sigma]
+    rows, res = run_cells(cells, duration=a.duration, dt=a.dt, ideal=True,
+                          progress=ProgressBar("fig9"))
+    out = [{"sigma": r["sigma"], "stable": r["stable"], "growth_rate": r["growth_rate"],
+            "condition": r["condition"]} for r in rows]
+    write_json(out, a.json)
+    if a.plot:
+        traces = [(f"sigma = {r['sigma']:g}: {'stable' if r['stable'] else 'unstable'}, "
+                   f"growth rate {r['growth_rate']:+.3f} 1/s", res.t, res.q[:, i])
+                  for i, r in enumerate(rows)]
+        plots.plot_responses(traces, a.plot, f"K_j = {a.kj:g}, K_e = {a.ke:g} (Fig. 9)", "q [rad]")
+    for r in out:
+        _say(a, f"sigma = {r['sigma']:g}: {'stable' if r['stable'] else 'UNSTABLE'} "
+                f"(growth rate {r['growth_rate']:+.3f} 1/s, condition (48) {'met' if r['condition'] else 'violated'})")
+    return {"rows": out}
+
+
+def _collision(a: argparse.Namespace, actuator: str, kd: float | None, sigma: float | None,
+               controller: str | None = None) -> tuple[dict, Any, Any]:
+    setup = load_setup(a.system or f"table2_{actuator}", controller or a.controller or COLLISION_CONTROLLER[actuator],
+                       a.scenario)
+    setup = with_overrides(setup, K_d=kd, sigma=sigma, duration=a.duration)
+    if (actuator == "svea") == setup.system.actuator.is_sea:
+        raise ConfigError("--actuator", f"{actuator} does not match the system file {setup.names['system']}")
+    t0 = time.perf_counter()
+    r = run_setup(setup, progress=ProgressBar(f"{setup.controller.torque.law} K_d={setup.controller.impedance.K_d[0]:g}"))
+    summary = collision_summary(setup, r, time.perf_counter() - t0)
+    return summary, r, setup
+
+
+def _title(s: dict) -> str:
+    verdict = "stable" if s["stable_after_collision"] else "NOT stable"
+    return (f"{s['law']}  sigma = {s['sigma']}  K_p = {s['K_p']:g}  K_d = {s['K_d']:g}:  {verdict} after the "
+            f"collision, saturated {100 * s['saturation_fraction_after_collision']:.1f} % of the cycles after it")
+
+
+def cmd_collision(a: argparse.Namespace) -> dict:
+    s, r, _ = _collision(a, a.actuator, a.kd, a.sigma_override)
+    write_json(s, a.json)
+    if a.plot:
+        plots.plot_scenario(r, a.plot, _title(s))
+    _say(a, _title(s))
+    return s
+
+
+def cmd_run(a: argparse.Namespace) -> dict:
+    setup = load_setup(a.system, a.controller, a.scenario)
+    setup = with_overrides(setup, duration=a.duration)
+    t0 = time.perf_counter()
+    r = run_setup(setup, ideal=a.ideal, progress=ProgressBar(setup.controller.torque.law))
+    s = collision_summary(setup, r, time.perf_counter() - t0)
+    write_json(s, a.json)
+    if a.plot:
+        plots.plot_scenario(r, a.plot, _title(s))
+    _say(a, _title(s))
+    return s
+
+
+DEMO_RUNS = (
+    ("svea_kd20", "svea", 20.0, "Fig. 13: SvEA TC-DF, K_d = 20"),
+    ("sea_kd20", "sea", 20.0, "Fig. 12a: SEA TC-DF, K_d = 20"),
+    ("sea_kd5", "sea", 5.0, "Fig. 12b: SEA TC-DF, K_d = 5"),
+)
+
+
+def cmd_demo(a: argparse.Namespace) -> dict:
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    results: dict[str, dict] = {}
+    for name, act, kd, caption in DEMO_RUNS:
+        s, r, _ = _collision(a, act, kd, None)
+        plots.plot_scenario(r, out / f"{name}.png", f"{caption}\n{_title(s)}")
+        s["plot"] = str(out / f"{name}.png")
+        results[name] = s
+    write_json(results, str(out / "summary.json"))
+    lines = ["# svea demo: the main scenario of Sec. V-B (offline simulator)", "",
+             "| run | law | K_d | stable after collision | saturated after collision | bounce heights [mrad] |",
+             "|---|---|---|---|---|---|"]
+    for name, s in results.items():
+        peaks = ", ".join(f"{1e3 * p:.1f}" for p in s["bounce_peaks"][:5])
+        lines.append(f"| {name} | {s['law']} | {s['K_d']:g} | {'yes' if s['stable_after_collision'] else 'NO'} | "
+                     f"{100 * s['saturation_fraction_after_collision']:.1f} % | {peaks} |")
+    (out / "summary.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    print(f"\nplots and summary.json in {out}/")
+    return results
+
+
+def _say(a: argparse.Namespace, text: str) -> None:
+    if getattr(a, "json", None) != "-":
+        print(text)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="svea-sim", description=__doc__.split("\n\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+
+    sw = sub.add_parser("sweep", help="Fig. 8: stability over (K_e, K_j, sigma)")
+    sw.add_argument("--ideal", action="store_true", help="Sec. V-A ideal mode (exact signals, continuous rate)")
+    sw.add_argument("--ke", type=_floats, default=[100.0, 10000.0])
+    sw.add_argument("--kj", type=_floats, default=[100.0, 200.0, 300.0, 400.0, 500.0])
+    sw.add_argument("--sigma", type=_floats, default=[3.0, 4.0, 5.0, 6.0, 7.0, 8.0])
+    sw.add_argument("--duration", type=float, default=20.0, help="simulated seconds per cell")
+    sw.add_argument("--dt", type=float, default=5e-4, help="ideal: RK4 step; discrete: ignored (3 kHz)")
+
+    f9 = sub.add_parser("fig9", help="Fig. 9: the borderline responses")
+    f9.add_argument("--kj", type=float, default=200.0)
+    f9.add_argument("--ke", type=float, default=10000.0)
+    f9.add_argument("--sigma", type=_floats, default=[5.0, 6.0, 7.0])
+    f9.add_argument("--duration", type=float, default=20.0)
+    f9.add_argument("--dt", type=float, default=5e-4)
+
+    co = sub.add_parser("collision", help="Sec. V-B main scenario (Fig. 12/13)")
+    co.add_argument("--actuator", choices=("sea", "svea"), required=True)
+    co.add_argument("--kd", type=float, default=None, help="impedance damping K_d (default: the config's)")
+    co.add_argument("--sigma", dest="sigma_override", type=float, default=None, help="override sigma")
+
+    ru = sub.add_parser("run", help="any system/controller/scenario YAML combination")
+    ru.add_argument("--ideal", action="store_true")
+
+    de = sub.add_parser("demo", help="the main scenario for SvEA K_d=20, SEA K_d=20 and K_d=5, plots + summary")
+    de.add_argument("--out", default="runs/demo")
+
+    for sp in (co, ru, de):
+        sp.add_argument("--system", default=None if sp is not ru else "table2_svea",
+                        help="system YAML (path or name under config/systems)")
+        sp.add_argument("--controller", default=None if sp is not ru else "sim_svea_tc_df",
+                        help="controller YAML (path or name under config/controllers)")
+        sp.add_argument("--scenario", default="main", help="scenario YAML (path or name under config/scenarios)")
+        sp.add_argument("--duration", type=float, default=None, help="override the scenario duration [s]")
+    for sp in (sw, f9, co, ru):
+        sp.add_argument("--json", metavar="PATH", default=None, help="write the JSON summary ('-': stdout)")
+        sp.add_argument("--plot", metavar="PNG", default=None, help="write the figure")
+    return p
+
+
+COMMANDS = {"sweep": cmd_sweep, "fig9": cmd_fig9, "collision": cmd_collision, "run": cmd_run, "demo": cmd_demo}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    a = parser.parse_args(argv)
+    try:
+        COMMANDS[a.command](a)
+    except ConfigError as exc:
+        parser.exit(2, f"svea-sim: error: {exc}\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

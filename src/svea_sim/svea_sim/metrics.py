@@ -1,0 +1,108 @@
+"""Verdicts taken from a simulated response -- never from a gain condition."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .simulator import SimResult
+
+
+def window_envelope(t: np.ndarray, y: np.ndarray, window: float) -> tuple[np.ndarray, np.ndarray]:
+    """max |y| over consecutive windows of ``window`` seconds; y has shape (K,) or (K, N).
+
+    Returns (window centre times (W,), envelope (W,) or (W, N)).
+    """
+    y = np.abs(np.asarray(y))
+    if t.size < 2:
+        return t.copy(), y.copy()
+    dt = float(t[1] - t[0])
+    w = max(1, int(round(window / dt)))
+    nwin = t.size // w
+    yy = y[: nwin * w].reshape((nwin, w) + y.shape[1:])
+    centres = t[: nwin * w].reshape(nwin, w).mean(axis=1)
+    return centres, yy.max(axis=1)
+
+
+def growth_rate(t: np.ndarray, y: np.ndarray, window: float = 0.5, floor: float = 1e-12) -> np.ndarray:
+    """Exponential growth rate [1/s] of the envelope of y (K, N), per column.
+
+    A least-squares line through log(envelope) over the later half of the windows
+    that stand above ``floor`` times the largest envelope (so that a response that
+    decayed to round-off is fitted where it was still decaying).  Positive means
+    growing oscillation (energy generation), negative decaying.
+    """
+    y = np.asarray(y)
+    if y.ndim == 1:
+        y = y[:, None]
+    tc, env = window_envelope(t, y, window)
+    out = np.full(y.shape[1], math.nan)
+    for j in range(y.shape[1]):
+        e = env[:, j]
+        if not np.all(np.isfinite(e)):
+            out[j] = math.inf
+            continue
+        valid = np.flatnonzero(e > floor * max(float(e.max()), 1e-300))
+        if valid.size < 4:
+            out[j] = -math.inf  # decayed to round-off almost at once
+            continue
+        last = valid[-1]
+        first = valid[0] + (last - valid[0]) // 2
+        sel = np.arange(first, last + 1)
+        if sel.size < 3:
+            sel = valid[-3:]
+        out[j] = float(np.polyfit(tc[sel], np.log(e[sel]), 1)[0])
+    return out
+
+
+@dataclass(frozen=True)
+class CollisionVerdict:
+    """Behaviour after the step into the end stop (Sec. V-B, Fig. 5).
+
+    ``bounce_peaks``: successive maxima of q - q_final after the collision.  The
+    interaction is judged stable when, as passivity demands, every bounce is no
+    higher than the one before, the motion has died down to a fraction of the
+    first bounce by the end, and the motor is not left chattering in saturation.
+    """
+
+    stable: bool
+    saturation_fraction: float
+    final_saturation_fraction: float
+    final_peak_to_peak: float
+    growth_rate: float
+    bounce_peaks: list[float]
+    bounces_decreasing: bool
+
+
+def bounce_peaks(dev: np.ndarray, threshold: float) -> list[float]:
+    """Local maxima of ``dev`` above ``threshold``."""
+    inner = dev[1:-1]
+    idx = np.flatnonzero((inner > dev[:-2]) & (inner >= dev[2:]) & (inner > threshold)) + 1
+    return [float(dev[i]) for i in idx]
+
+
+def collision_verdict(r: SimResult, t_collision: float, joint: int = 0, *, tol_sat: float = 0.01,
+                      settle: float = 2.0, peak_threshold: float = 2e-4, peak_tol: float = 1e-5,
+                      decay: float = 0.5) -> CollisionVerdict:
+    """Judge the post-collision response of one joint of ``r``.
+
+    :param tol_sat: largest saturation fraction allowed over the final ``settle`` seconds.
+    :param peak_tol: absolute slack [rad] when comparing successive bounce heights.
+    :param decay: the final peak-to-peak must be below ``decay`` times the first bounce.
+    """
+    post = r.t >= t_collision
+    final = r.t >= max(t_collision, float(r.t[-1]) - settle)
+    q = r.q[:, joint]
+    finite = bool(np.all(np.isfinite(q)))
+    sat_post = float(r.saturated[post, joint].mean()) if post.any() else 0.0
+    sat_final = float(r.saturated[final, joint].mean()) if final.any() else 0.0
+    ptp = float(np.ptp(q[final])) if final.any() and finite else math.inf
+    g = float(growth_rate(r.t[post], r.qdot[post, joint:joint + 1], window=0.25)[0]) if post.sum() > 8 else math.nan
+    qf = float(np.median(q[final])) if final.any() else math.nan
+    peaks = bounce_peaks(q[post] - qf, peak_threshold) if finite else []
+    decreasing = all(b <= a + peak_tol for a, b in zip(peaks, peaks[1:]))
+    died_down = ptp < decay * peaks[0] if peaks else ptp < peak_threshold
+    stable = finite and sat_final < tol_sat and decreasing and died_down
+    return CollisionVerdict(stable, sat_post, sat_final, ptp, g, peaks[:50], decreasing)

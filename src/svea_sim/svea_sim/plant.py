@@ -1,0 +1,190 @@
+"""Flexible-joint robot plant (3)-(5) for N decoupled joints.
+
+    M qddot + D_l qdot = tau_j - tau_g(q) + tau_ext + tau_env(q, qdot)      (3)
+    B thetaddot + tau_j = tau_m - tau_f(thetadot)                            (4)
+    tau_j = K_j (theta - q) + D_j (thetadot - qdot)                          (5)
+
+with motor-side friction tau_f = F_c tanh(thetadot / v_c) + D_m thetadot (the
+Coulomb and viscous friction of Table II, regularised for a fixed-step solver)
+and an environment torque tau_env from a (unilateral or bilateral) spring-damper.
+C(q, qdot) = 0: the joints are independent single links, as on the test bench.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+from svea_control.core import ActuatorParams, ConfigError, GravityModel, NoGravity
+from svea_control.core.params import as_joint_array, check_range, require_keys
+
+Q, QDOT, THETA, THETADOT = range(4)
+"""Row indices of the plant state array of shape (4, N)."""
+
+
+@dataclass(frozen=True)
+class Environment:
+    """Spring-damper environment at ``position``.
+
+    ``side = +1`` touches when q > position (an upper end stop), ``-1`` when
+    q < position.  Unilateral contact only pushes; ``bilateral`` is a spring the
+    link is attached to (the interconnection of Fig. 4 with a linear spring).
+    Zero stiffness means no environment.
+    """
+
+    position: np.ndarray
+    stiffness: np.ndarray
+    damping: np.ndarray
+    side: np.ndarray
+    bilateral: bool = False
+
+    @classmethod
+    def create(cls, n: int, position: Any = 0.0, stiffness: Any = 0.0, damping: Any = 0.0,
+               side: str = "upper", bilateral: bool = False, prefix: str = "plant.end_stop") -> "Environment":
+        pos = as_joint_array(f"{prefix}.position", position, n)
+        k = as_joint_array(f"{prefix}.stiffness", stiffness, n)
+        d = as_joint_array(f"{prefix}.damping", damping, n)
+        check_range(f"{prefix}.stiffness", k, ge=0.0)
+        check_range(f"{prefix}.damping", d, ge=0.0)
+        if side not in ("upper", "lower"):
+            raise ConfigError(f"{prefix}.side", f"expected 'upper' or 'lower', got {side!r}")
+        if not isinstance(bilateral, bool):
+            raise ConfigError(f"{prefix}.bilateral", f"expected true/false, got {bilateral!r}")
+        sgn = np.full(n, 1.0 if side == "upper" else -1.0)
+        return cls(pos, k, d, sgn, bilateral)
+
+    @property
+    def _damped(self) -> bool:
+        return bool(np.any(self.damping > 0.0))
+
+    def torque(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """tau_env acting on the link."""
+        if self.bilateral:
+            return -self.stiffness * (q - self.position) - self.damping * qdot
+        # unilateral: acts only while penetrating, and the damper never makes it pull
+        pen = np.maximum((q - self.position) * self.side, 0.0)
+        f = -self.stiffness * pen
+        if self._damped:
+            f = np.minimum(f - self.damping * (qdot * self.side) * (pen > 0.0), 0.0)
+        return f * self.side
+
+    def in_contact(self, q: np.ndarray) -> np.ndarray:
+        return (q - self.position) * self.side > 0.0
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """Everything the plant needs beyond the actuator: link inertia M, link viscous
+    friction D_l, motor Coulomb F_c (regularised over v_c) and viscous D_m friction."""
+
+    M: np.ndarray
+    D_l: np.ndarray
+    F_c: np.ndarray
+    D_m: np.ndarray
+    v_c: float
+    environment: Environment
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any], n: int) -> "PlantParams":
+        """Validate the ``plant`` section of a system file."""
+        require_keys("plant", d, ("M", "D_l", "motor_coulomb", "motor_viscous", "coulomb_velocity",
+                                  "end_stop"))
+        if "M" not in d:
+            raise ConfigError("plant.M", "missing")
+        M = as_joint_array("plant.M", d["M"], n)
+        check_range("plant.M", M, gt=0.0)
+        D_l = as_joint_array("plant.D_l", d.get("D_l", 0.0), n)
+        F_c = as_joint_array("plant.motor_coulomb", d.get("motor_coulomb", 0.0), n)
+        D_m = as_joint_array("plant.motor_viscous", d.get("motor_viscous", 0.0), n)
+        for name, a in (("plant.D_l", D_l), ("plant.motor_coulomb", F_c), ("plant.motor_viscous", D_m)):
+            check_range(name, a, ge=0.0)
+        v_c = d.get("coulomb_velocity", 1e-3)
+        if isinstance(v_c, bool) or not isinstance(v_c, (int, float)) or not math.isfinite(v_c) or v_c <= 0:
+            raise ConfigError("plant.coulomb_velocity", f"must be a finite number > 0, got {v_c!r}")
+        es = d.get("end_stop", {}) or {}
+        if not isinstance(es, Mapping):
+            raise ConfigError("plant.end_stop", "expected a mapping")
+        require_keys("plant.end_stop", es, ("position", "stiffness", "damping", "side", "bilateral"))
+        env = Environment.create(n, **dict(es))
+        return cls(M, D_l, F_c, D_m, float(v_c), env)
+
+
+class FJRPlant:
+    """Vectorised right-hand side of (3)-(5); state x has shape (4, N)."""
+
+    def __init__(self, actuator: ActuatorParams, params: PlantParams,
+                 gravity: GravityModel | None = None) -> None:
+        if params.M.size != actuator.n:
+            raise ConfigError("plant.M", f"{params.M.size} joints, actuator has {actuator.n}")
+        self.actuator = actuator
+        self.params = params
+        self.gravity: GravityModel = gravity if gravity is not None else NoGravity()
+        self.n = actuator.n
+        self._gravity_on = not isinstance(self.gravity, NoGravity)
+        self._coulomb_on = bool(np.any(params.F_c > 0.0))
+
+    def tau_j(self, x: np.ndarray) -> np.ndarray:
+        """Joint torque (5)."""
+        a = self.actuator
+        return a.K_j * (x[THETA] - x[Q]) + a.D_j * (x[THETADOT] - x[QDOT])
+
+    def link_acceleration(self, x: np.ndarray, tau_ext: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(qddot, tau_j) from (3) and (5); independent of tau_m."""
+        p = self.params
+        q, qdot = x[Q], x[QDOT]
+        tj = self.tau_j(x)
+        f = tj + tau_ext + p.environment.torque(q, qdot) - p.D_l * qdot
+        if self._gravity_on:
+            f = f - self.gravity.tau_g(q)
+        return f / p.M, tj
+
+    def motor_acceleration(self, x: np.ndarray, tau_m: np.ndarray, tau_j: np.ndarray) -> np.ndarray:
+        """thetaddot from (4) with motor friction."""
+        p = self.params
+        thetadot = x[THETADOT]
+        tau_f = p.D_m * thetadot
+        if self._coulomb_on:
+            tau_f = tau_f + p.F_c * np.tanh(thetadot / p.v_c)
+        return (tau_m - tau_j - tau_f) / self.actuator.B
+
+    def accelerations(self, x: np.ndarray, tau_m: np.ndarray, tau_ext: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(qddot, thetaddot, tau_j) for motor torque ``tau_m`` and external torque."""
+        qddot, tj = self.link_acceleration(x, tau_ext)
+        return qddot, self.motor_acceleration(x, tau_m, tj), tj
+
+    def derivative(self, x: np.ndarray, tau_m: np.ndarray, tau_ext: np.ndarray) -> np.ndarray:
+        qddot, tj = self.link_acceleration(x, tau_ext)
+        return np.array([x[QDOT], qddot, x[THETADOT], self.motor_acceleration(x, tau_m, tj)])
+
+    def fastest_rate(self) -> float:
+        """Largest |eigenvalue| scale of the plant [1/s]: joint and contact resonances,
+        joint and contact damping, and the slope of the regularised Coulomb friction."""
+        a, p = self.actuator, self.params
+        env = p.environment
+        inv_m = 1.0 / p.M + 1.0 / a.B
+        rates = [np.sqrt(a.K_j * inv_m), a.D_j * inv_m, np.sqrt(env.stiffness / p.M), env.damping / p.M,
+                 (p.D_m + p.F_c / p.v_c) / a.B, p.D_l / p.M]
+        return float(max(np.max(r) for r in rates))
+
+    def substeps_for(self, period: float, max_rate_step: float = 1.0) -> int:
+        """RK4 sub-steps per control period so that h * fastest_rate <= ``max_rate_step``
+        (RK4 is stable up to ~2.8; 1.0 keeps it accurate)."""
+        return max(1, int(np.ceil(period * self.fastest_rate() / max_rate_step)))
+
+    def rest_state(self, q0: np.ndarray) -> np.ndarray:
+        """At rest at q0 with the joint torque balancing gravity (no initial transient)."""
+        q0 = np.broadcast_to(np.asarray(q0, dtype=float), (self.n,))
+        tg = self.gravity.tau_g(q0) - self.params.environment.torque(q0, np.zeros(self.n))
+        theta0 = q0 + tg / self.actuator.K_j
+        return np.stack([q0, np.zeros(self.n), theta0, np.zeros(self.n)])
+
+    def rk4(self, x: np.ndarray, tau_m: np.ndarray, tau_ext: np.ndarray, h: float) -> np.ndarray:
+        """One classical Runge-Kutta step with tau_m and tau_ext held (zero-order hold)."""
+        k1 = self.derivative(x, tau_m, tau_ext)
+        k2 = self.derivative(x + 0.5 * h * k1, tau_m, tau_ext)
+        k3 = self.derivative(x + 0.5 * h * k2, tau_m, tau_ext)
+        k4 = self.derivative(x + h * k3, tau_m, tau_ext)
+        return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)

@@ -1,0 +1,90 @@
+"""Figures in the style of the paper: Fig. 8 (stability grid), Fig. 9 (borderline
+responses) and Fig. 12/13 (main scenario).  Uses the non-interactive Agg backend."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .simulator import SimResult  # noqa: E402
+
+
+def _save(fig: "plt.Figure", path: str | Path) -> Path:
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(p, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return p
+
+
+def plot_sweep(rows: Sequence[dict], boundary: dict[float, tuple[np.ndarray, np.ndarray]], path: str | Path) -> Path:
+    """Fig. 8: 'o' stable, 'x' unstable per (sigma, K_j), one panel per K_e; the
+    curve is the boundary of the sufficient condition (48)."""
+    kes = sorted({r["K_e"] for r in rows})
+    fig, axes = plt.subplots(1, len(kes), figsize=(5.2 * len(kes), 4.2), squeeze=False)
+    for ax, ke in zip(axes[0], kes):
+        sel = [r for r in rows if r["K_e"] == ke]
+        st = [r for r in sel if r["stable"]]
+        un = [r for r in sel if not r["stable"]]
+        ax.plot([r["sigma"] for r in st], [r["K_j"] for r in st], "o", mfc="none", color="tab:blue",
+                ms=9, label="stable (simulated)")
+        ax.plot([r["sigma"] for r in un], [r["K_j"] for r in un], "x", color="tab:red", ms=9,
+                label="unstable (simulated)")
+        if ke in boundary:
+            s_b, kj_b = boundary[ke]
+            ax.plot(s_b, kj_b, color="tab:orange", lw=2, label="condition boundary (48)")
+        ax.set_xlabel(r"$\sigma$")
+        ax.set_ylabel(r"$K_j$ [Nm/rad]")
+        ax.set_title(f"$K_e$ = {ke:g}")
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(loc="lower right", fontsize=8)
+    fig.suptitle("Stability of the SvEA TC-DF interaction (ideal simulation, Fig. 8)")
+    return _save(fig, path)
+
+
+def plot_responses(results: Sequence[tuple[str, np.ndarray, np.ndarray]], path: str | Path,
+                   title: str, ylabel: str = "q [rad]") -> Path:
+    """Fig. 9: one trace per (label, t, y)."""
+    fig, axes = plt.subplots(len(results), 1, figsize=(8, 2.2 * len(results)), sharex=True, squeeze=False)
+    for ax, (label, t, y) in zip(axes[:, 0], results):
+        ax.plot(t, y, lw=0.8)
+        ax.set_ylabel(ylabel)
+        ax.set_title(label, fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("t [s]")
+    fig.suptitle(title)
+    return _save(fig, path)
+
+
+def plot_scenario(r: SimResult, path: str | Path, title: str, joint: int = 0) -> Path:
+    """Fig. 12/13: q and q_d; tau_j and tau_d; tau_m with its limit; qddot and qddot_c."""
+    t = r.t
+    fig, ax = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
+    ax[0].plot(t, r.q[:, joint], label="q")
+    ax[0].plot(t, r.q_d[:, joint], "--", label="q_d")
+    ax[0].set_ylabel("[rad]")
+    ax[1].plot(t, r.tau_d[:, joint], lw=0.7, label=r"$\tau_d$")
+    ax[1].plot(t, r.tau_j[:, joint], lw=0.7, label=r"$\tau_j$")
+    ax[1].plot(t, r.tau_ext[:, joint], lw=0.7, label=r"$\tau_{ext}$")
+    ax[1].set_ylabel("[Nm]")
+    ax[2].plot(t, r.tau_m[:, joint], lw=0.5, label=r"$\tau_m$")
+    lim = r.meta.get("tau_m_max", [np.inf])[joint]
+    if np.isfinite(lim):
+        ax[2].axhline(lim, color="k", lw=0.5, ls=":")
+        ax[2].axhline(-lim, color="k", lw=0.5, ls=":")
+    ax[2].set_ylabel("[Nm]")
+    ax[3].plot(t, r.qddot_c[:, joint], lw=0.5, label=r"$\ddot q_c$ (controller)")
+    ax[3].plot(t, r.qddot[:, joint], lw=0.5, label=r"$\ddot q$ (true)")
+    ax[3].set_ylabel(r"[rad/s$^2$]")
+    ax[3].set_xlabel("t [s]")
+    for a in ax:
+        a.legend(loc="upper right", fontsize=8)
+        a.grid(alpha=0.3)
+    fig.suptitle(title)
+    return _save(fig, path)

@@ -1,0 +1,116 @@
+"""Build a simulation from the shipped configs, run it, and summarise it."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from svea_control.core import ImpedanceGains, exact_check, make_gravity, sufficient_condition
+from svea_control.core.config import ControllerConfig, SystemConfig, config_dir, load_controller, load_system
+from svea_control.core.tuning import gains_from_sigma
+
+from .metrics import collision_verdict
+from .plant import PlantParams
+from .scenario import Scenario, load_scenario
+from .simulator import ProgressFn, SimResult, Simulation
+
+COLLISION_CONTROLLER = {"svea": "sim_svea_tc_df.yaml", "sea": "sim_sea_tc_df_kd20.yaml"}
+
+
+@dataclass(frozen=True)
+class Setup:
+    """A loaded, validated closed loop plus its scenario."""
+
+    system: SystemConfig
+    controller: ControllerConfig
+    scenario: Scenario
+    names: dict[str, str]
+
+    def simulation(self) -> Simulation:
+        grav = make_gravity(self.system.gravity)
+        plant = PlantParams.from_dict(self.system.plant, self.system.n)
+        c = self.controller
+        return Simulation(self.system.actuator, plant, c.impedance, c.torque, c.signal, grav)
+
+
+def load_setup(system: str | Path, controller: str | Path, scenario: str | Path) -> Setup:
+    """Load the three YAML files (paths, or names relative to the config folder)."""
+    root = config_dir()
+
+    def resolve(p: str | Path, sub: str) -> Path:
+        p = Path(p)
+        if p.exists():
+            return p
+        cand = root / sub / p
+        return cand if cand.exists() else (root / sub / f"{p}.yaml")
+
+    sys_p, ctl_p, scn_p = resolve(system, "systems"), resolve(controller, "controllers"), resolve(scenario, "scenarios")
+    s = load_system(sys_p)
+    c = load_controller(ctl_p, s.actuator)
+    return Setup(s, c, load_scenario(scn_p, s.n), {"system": sys_p.name, "controller": ctl_p.name,
+                                                  "scenario": scn_p.name})
+
+
+def with_overrides(setup: Setup, *, K_d: float | None = None, K_p: float | None = None,
+                   sigma: float | None = None, duration: float | None = None) -> Setup:
+    """Replace impedance gains / sigma / duration (re-validated)."""
+    c = setup.controller
+    imp = c.impedance
+    if K_d is not None or K_p is not None:
+        imp = ImpedanceGains.create(K_p if K_p is not None else imp.K_p, K_d if K_d is not None else imp.K_d,
+                                    n=setup.system.n)
+    tg = c.torque
+    if sigma is not None:
+        tg = gains_from_sigma(tg.law, setup.system.actuator, sigma, P_w=tg.P_w if tg.P_w.any() else None,
+                              I_w=tg.I_w if tg.law == "sea_tc_vs" else None, load_comp=tg.load_comp,
+                              gravity_ff=tg.gravity_ff)
+    scen = setup.scenario if duration is None else setup.scenario.with_duration(duration)
+    return dataclasses.replace(setup, controller=ControllerConfig(imp, tg, c.signal), scenario=scen)
+
+
+def verdict_summary(setup: Setup) -> dict[str, Any]:
+    """Both passivity verdicts of the configured gains (for reporting, not for judging the run)."""
+    c = setup.controller
+    cond = sufficient_condition(setup.system.actuator, c.impedance, c.torque)
+    ex = exact_check(setup.system.actuator, c.impedance, c.torque)
+    return {"sufficient_condition": cond.satisfied, "condition_margin": cond.margin if math.isfinite(cond.margin) else None,
+            "worst_condition": cond.worst, "hurwitz": ex.hurwitz, "positive_real": ex.positive_real}
+
+
+def collision_summary(setup: Setup, r: SimResult, wall_time: float) -> dict[str, Any]:
+    """The JSON summary of a main-scenario run; the verdict comes from the response."""
+    t_c = setup.scenario.last_step_time
+    v = collision_verdict(r, t_c)
+    c = setup.controller
+    pre = r.window(1.0, t_c)
+    hold = r.window(t_c - 0.5, t_c)
+    return {
+        "law": c.torque.law,
+        "K_p": float(c.impedance.K_p[0]), "K_d": float(c.impedance.K_d[0]),
+        "sigma": None if c.torque.sigma is None else float(c.torque.sigma[0]),
+        "gains": {k: float(getattr(c.torque, k)[0]) for k in ("L_d", "L_p", "L_i", "P_w", "I_w")},
+        "configs": setup.names,
+        "t_collision": t_c,
+        "stable_after_collision": v.stable,
+        "saturation_fraction_after_collision": v.saturation_fraction,
+        "final_saturation_fraction": v.final_saturation_fraction,
+        "final_peak_to_peak": v.final_peak_to_peak,
+        "growth_rate_after_collision": v.growth_rate if math.isfinite(v.growth_rate) else None,
+        "bounce_peaks": v.bounce_peaks,
+        "saturation_fraction_before_collision": float(r.saturated[pre, 0].mean()) if pre.any() else 0.0,
+        "q_before_collision": float(np.mean(r.q[hold, 0])) if hold.any() else None,
+        "max_abs_qddot_error": float(np.max(np.abs(r.qddot_c[:, 0] - r.qddot[:, 0]))),
+        "passivity": verdict_summary(setup),
+        "simulated_seconds": float(r.t[-1] + (r.t[1] - r.t[0])) if r.t.size > 1 else 0.0,
+        "wall_time_s": wall_time,
+    }
+
+
+def run_setup(setup: Setup, *, ideal: bool = False, progress: ProgressFn | None = None) -> SimResult:
+    sim = setup.simulation()
+    return sim.run_ideal(setup.scenario, progress=progress) if ideal else sim.run(setup.scenario, progress=progress)

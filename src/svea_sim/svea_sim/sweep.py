@@ -1,0 +1,75 @@
+"""The Sec. V-A validation: the Fig. 8 stability grid and the Fig. 9 borderline runs.
+
+Every (K_e, K_j, sigma) cell is an independent single joint, so the whole grid is
+simulated at once as one N-joint system (the core is vectorised over joints).
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from svea_control.core import ActuatorParams, ImpedanceGains, gains_from_sigma, sufficient_condition
+
+from .metrics import growth_rate
+from .plant import Environment, PlantParams
+from .scenario import Scenario, Step
+from .simulator import ProgressFn, SimResult, Simulation
+
+
+@dataclass(frozen=True)
+class Example:
+    """The gravity-free SvEA example of Sec. V-A (K_j, sigma and K_e vary per cell)."""
+
+    M: float = 1.0
+    D_l: float = 0.01
+    B: float = 1.62
+    D_j: float = 10.0
+    K_p: float = 100.0
+    K_d: float = 20.0
+    q_d: float = 0.1
+    law: str = "svea_tc_df"
+
+
+def grid_cells(ke: Sequence[float], kj: Sequence[float], sigma: Sequence[float]) -> list[tuple[float, float, float]]:
+    """All (K_e, K_j, sigma) combinations, K_e slowest."""
+    return [(float(a), float(b), float(c)) for a, b, c in itertools.product(ke, kj, sigma)]
+
+
+def build_cells(cells: Sequence[tuple[float, float, float]], ex: Example = Example()) -> tuple[Simulation, Scenario]:
+    """One N-joint closed loop whose joint i is cell i, touching a linear spring K_e at q = 0."""
+    n = len(cells)
+    K_e = np.array([c[0] for c in cells])
+    K_j = np.array([c[1] for c in cells])
+    sig = np.array([c[2] for c in cells])
+    act = ActuatorParams.create(B=ex.B, K_j=K_j, D_j=ex.D_j, n=n)
+    env = Environment(np.zeros(n), K_e, np.zeros(n), np.ones(n), bilateral=True)
+    plant = PlantParams(np.full(n, ex.M), np.full(n, ex.D_l), np.zeros(n), np.zeros(n), 1e-3, env)
+    imp = ImpedanceGains.create(ex.K_p, ex.K_d, n=n)
+    tg = gains_from_sigma(ex.law, act, sig)
+    sim = Simulation(act, plant, imp, tg)
+    scen = Scenario("fig8", 20.0, np.zeros(n), (Step(0.0, np.full(n, ex.q_d)),))
+    return sim, scen
+
+
+def run_cells(cells: Sequence[tuple[float, float, float]], *, duration: float = 20.0, dt: float = 5e-4,
+              ex: Example = Example(), ideal: bool = True,
+              progress: ProgressFn | None = None) -> tuple[list[dict], SimResult]:
+    """Simulate the cells (ideal mode, or the discrete 3 kHz controller on exact
+    encoders); the verdict is the sign of the measured growth rate of |qdot|."""
+    sim, scen = build_cells(cells, ex)
+    scen = scen.with_duration(duration)
+    if ideal:
+        res = sim.run_ideal(scen, dt=dt, log_every=max(1, int(round(1e-3 / dt))), progress=progress)
+    else:
+        res = sim.run(scen, progress=progress)
+    g = growth_rate(res.t, res.qdot)
+    cond = sufficient_condition(sim.actuator, sim.impedance.gains, sim.torque.gains)
+    rows = []
+    for i, (ke, kj, s) in enumerate(cells):
+        rows.append({"K_e": ke, "K_j": kj, "sigma": s, "stable": bool(g[i] < 0.0),
+                     "condition": bool(cond.margins["(39)"][i] > 0.0), "growth_rate": float(g[i])})
+    return rows, res
