@@ -88,11 +88,14 @@ def collision_verdict(r: SimResult, t_collision: float, joint: int = 0, *, tol_s
                       decay: float = 0.5) -> CollisionVerdict:
     """Judge the post-collision response of one joint of ``r``.
 
-    :param tol_sat: largest saturation fraction allowed over the final ``settle`` seconds.
+    :param tol_sat: largest saturation fraction allowed over the final ``settle`` seconds
+        (at most half of the time after the collision).
     :param peak_tol: absolute slack [rad] when comparing successive bounce heights.
     :param decay: the final peak-to-peak must be below ``decay`` times the first bounce.
     """
     post = r.t >= t_collision
+    # the final window never reaches back into the first half of the post-collision time
+    settle = min(settle, 0.5 * (float(r.t[-1]) - t_collision))
     final = r.t >= max(t_collision, float(r.t[-1]) - settle)
     q = r.q[:, joint]
     finite = bool(np.all(np.isfinite(q)))

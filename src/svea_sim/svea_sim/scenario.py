@@ -18,6 +18,17 @@ from svea_control.core.config import load_yaml
 from svea_control.core.params import as_joint_array, require_keys
 
 
+def seconds_to_ns(t: float) -> int:
+    """Seconds -> integer nanoseconds (rounded)."""
+    return int(round(float(t) * 1e9))
+
+
+def cycle_stamp_ns(k: int, rate_hz: float) -> int:
+    """Stamp of control cycle ``k`` at ``rate_hz``: round(k * 1e9 / rate), computed
+    the same way by the simulator and the plant node."""
+    return int(round(k * 1e9 / rate_hz))
+
+
 @dataclass(frozen=True)
 class Step:
     """From time ``t`` on, q_d = ``value``."""
@@ -46,18 +57,41 @@ class Scenario:
     pulses: tuple[Pulse, ...] = field(default_factory=tuple)
 
     def q_d(self, t: float) -> np.ndarray:
+        """q_d at time ``t`` [s] (see :meth:`q_d_ns`)."""
+        return self.q_d_ns(seconds_to_ns(t))
+
+    def tau_ext(self, t: float) -> np.ndarray:
+        """tau_ext at time ``t`` [s] (see :meth:`tau_ext_ns`)."""
+        return self.tau_ext_ns(seconds_to_ns(t))
+
+    def q_d_ns(self, ns: int) -> np.ndarray:
+        """q_d at integer-nanosecond time ``ns``: the last step with t <= ns, else q0.
+
+        Times are compared in integer nanoseconds, as the ROS nodes compare message
+        stamps, so that the offline simulator and the node graph switch on the same cycle.
+        """
         val = self.q0
         for s in self.q_d_steps:
-            if t >= s.t:
+            if ns >= seconds_to_ns(s.t):
                 val = s.value
         return val
 
-    def tau_ext(self, t: float) -> np.ndarray:
+    def tau_ext_ns(self, ns: int) -> np.ndarray:
+        """Sum of the pulses with start <= ns < end (integer nanoseconds)."""
         out = np.zeros_like(self.q0)
         for p in self.pulses:
-            if p.start <= t < p.end:
+            if seconds_to_ns(p.start) <= ns < seconds_to_ns(p.end):
                 out = out + p.value
         return out
+
+    def q_d_events(self) -> list[tuple[int, np.ndarray]]:
+        """q_d as timed set-points (ns, value), in time order."""
+        return [(seconds_to_ns(s.t), s.value) for s in self.q_d_steps]
+
+    def tau_ext_events(self) -> list[tuple[int, np.ndarray]]:
+        """tau_ext as piecewise-constant timed set-points (ns, value), in time order."""
+        times = sorted({seconds_to_ns(p.start) for p in self.pulses} | {seconds_to_ns(p.end) for p in self.pulses})
+        return [(ns, self.tau_ext_ns(ns)) for ns in times]
 
     @property
     def last_step_time(self) -> float:
@@ -83,6 +117,10 @@ def scenario_from_dict(d: Mapping[str, Any], n: int) -> Scenario:
     if duration <= 0:
         raise ConfigError("scenario.duration", "must be > 0")
     q0 = as_joint_array("scenario.q0", d.get("q0", 0.0), n)
+    for key in ("q_d", "tau_ext"):
+        raw = d.get(key, []) or []
+        if not isinstance(raw, (list, tuple)):
+            raise ConfigError(f"scenario.{key}", f"expected a list of timed entries, got {raw!r}")
     steps = []
     for i, s in enumerate(d.get("q_d", []) or []):
         if not isinstance(s, Mapping):

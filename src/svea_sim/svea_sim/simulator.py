@@ -24,7 +24,7 @@ from svea_control.core import (ActuatorParams, ConfigError, GravityModel, Impeda
                                TorqueGains, TorqueLoopInput, make_torque_controller)
 
 from .plant import QDOT, THETADOT, FJRPlant, PlantParams
-from .scenario import Scenario
+from .scenario import Scenario, cycle_stamp_ns
 
 ProgressFn = Callable[[float], None]
 
@@ -113,11 +113,12 @@ class Simulation:
         log = _Log(steps, self.n)
         every = max(1, steps // 200)
         for k in range(steps):
-            t = k * T
-            tau_ext = scenario.tau_ext(t)
+            ns = cycle_stamp_ns(k, sp.rate_hz)
+            t = ns * 1e-9
+            tau_ext = scenario.tau_ext_ns(ns)
             tj = plant.tau_j(x)
             est = chain.update(*chain.measure(x[0], x[2], tj))
-            q_d = scenario.q_d(t)
+            q_d = scenario.q_d_ns(ns)
             tau_d = self.impedance.tau_d(est.q, est.qdot, q_d)
             tau_d_dot = self.impedance.tau_d_dot(est.q, est.qdot, est.qddot)
             tau_cmd = self.torque.step(TorqueLoopInput(est, tau_d, tau_d_dot), T)
@@ -145,9 +146,15 @@ class Simulation:
         tj_dot = self.actuator.K_j * (x[THETADOT] - x[QDOT])  # exact for D_j = 0 (checked in run_ideal)
         return JointEstimate(x[0], x[QDOT], qddot, x[2], x[THETADOT], tj, tj_dot)
 
-    def run_ideal(self, scenario: Scenario, *, dt: float = 5e-4, log_every: int = 1,
+    def run_ideal(self, scenario: Scenario, *, dt: float | None = None, log_every: int = 1,
                   progress: ProgressFn | None = None) -> SimResult:
-        """Continuous-rate control on exact signals, RK4 on [plant; controller] states."""
+        """Continuous-rate control on exact signals, RK4 on [plant; controller] states.
+
+        ``dt`` defaults to min(5e-4 s, 1 / the plant's fastest rate), so that stiff
+        friction or contact stays inside RK4's stability region.
+        """
+        if dt is None:
+            dt = min(5e-4, 1.0 / self.plant.fastest_rate())
         if self.torque.law == "sea_tc_df" and np.any(self.actuator.D_j > 0):
             raise ConfigError("actuator.D_j", "ideal mode: sea_tc_df uses tau_j', which for D_j > 0 depends "
                                               "on tau_m (algebraic loop); use an SvEA law or D_j = 0")

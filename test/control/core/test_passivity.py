@@ -463,3 +463,76 @@ def test_positive_real_port_never_generates_energy(law, p):
         scale = (A * w) ** 2 / 2 * abs(G)
         assert P_avg >= -1e-6 * scale, w
         assert P_avg == pytest.approx((A * w) ** 2 / 2 * G.real, abs=1e-4 * scale, rel=0.03)
+
+
+# --------------------------------------------------------------------------------------
+# PD variant (Remark 2), partial load compensation, several joints
+# --------------------------------------------------------------------------------------
+
+def test_pd_variants_exact_check():
+    # L_i = 0: a2 = 0, so (32)/x = a6 x + a4 with a4 = K K_d L_p^2 > 0 -> PR iff a6 >= 0 (= (26));
+    # SvEA: a4 x + 0 -> PR iff (41) >= 0.
+    rng = np.random.default_rng(8)
+    seen = {True: 0, False: 0}
+    for _ in range(60):
+        K, K_p, K_d = _lu(rng, 100, 1000), _lu(rng, 10, 1000), _lu(rng, 1, 50)
+        L_d, L_p = _lu(rng, 0.02, 2), _lu(rng, 0.5, 50)
+        a6 = K * K_d * L_d**2 - K_d * L_p - K_p * L_d
+        ex = exact_check(sea(K), ImpedanceGains.create(K_p, K_d), TorqueGains.create("sea_tc_df", L_d=L_d, L_p=L_p))
+        assert ex.hurwitz and ex.positive_real == (a6 > 0)
+        seen[a6 > 0] += 1
+        D, L_p2 = _lu(rng, 1, 30), _lu(rng, 0.5, 200)
+        a4 = cond39(K, D, K_p, K_d, L_p2, 0.0)
+        ex = exact_check(svea(K, D), ImpedanceGains.create(K_p, K_d), TorqueGains.create("svea_tc_df", L_p=L_p2))
+        assert ex.hurwitz and ex.positive_real == (a4 > 0)
+        seen[a4 > 0] += 1
+    assert seen[True] > 10 and seen[False] > 10
+
+
+def test_partial_load_compensation_exact_check_against_dense_grid():
+    # load_comp = lam < 1 (no closed form in the paper).  G from the hand derivation in
+    # test_torque_laws.test_port_tf_with_partial_load_compensation; truth: min Re G/|G| on a
+    # dense grid (only clear-cut cases are counted).
+    rng = np.random.default_rng(21)
+    w = np.logspace(-4, 7, 40000)
+    s = 1j * w
+    seen = {True: 0, False: 0}
+    for i in range(120):
+        law = "sea_tc_df" if i % 2 else "svea_tc_df"
+        K, K_p, K_d, lam = _lu(rng, 100, 1000), _lu(rng, 10, 1000), _lu(rng, 1, 50), rng.uniform(0, 1)
+        if law == "sea_tc_df":
+            D, L_d, L_p, L_i = 0.0, _lu(rng, 0.02, 2), _lu(rng, 0.5, 50), _lu(rng, 0.5, 50)
+            if L_d * L_p <= L_i / K:
+                continue
+            tg = TorqueGains.create(law, L_d=L_d, L_p=L_p, L_i=L_i, load_comp=lam)
+        else:
+            D, L_d, L_p, L_i = _lu(rng, 1, 30), 0.0, _lu(rng, 0.5, 200), _lu(rng, 1, 5000)
+            if D * L_p * (K * L_p + D * L_i) <= K * L_i:
+                continue
+            tg = TorqueGains.create(law, L_p=L_p, L_i=L_i, load_comp=lam)
+        Z, C = D * s + K, L_d * s + L_p + L_i / s
+        G = (C * (K_p + K_d * s) / s + (1 - lam) * s) / (s**2 / Z + C)
+        r = float(np.min(G.real / np.abs(G)))     # -> 0+ at w -> 0 (integrator) when PR
+        if -1e-4 <= r < 0:
+            continue
+        ex = exact_check(ActuatorParams.create(B=B, K_j=K, D_j=D), ImpedanceGains.create(K_p, K_d), tg)
+        assert ex.hurwitz
+        assert ex.positive_real == (r >= 0), (law, K, D, K_p, K_d, lam, L_d, L_p, L_i, r)
+        seen[r >= 0] += 1
+    assert seen[True] > 10 and seen[False] > 10
+
+
+def test_multi_joint_verdicts_are_per_joint():
+    # joint 0: K_j = 200, sigma = 6 satisfies (48); joint 1: K_j = 400, sigma = 6 does not
+    # (36 - 6 - 45 < 0)
+    act = ActuatorParams.create(B=B, K_j=[200.0, 400.0], D_j=10.0)
+    imp = ImpedanceGains.create(100.0, 20.0, n=2)
+    tg = gains_from_sigma("svea_tc_df", act, 6.0)
+    rep = sufficient_condition(act, imp, tg)
+    assert not rep.satisfied and "joint 1" in rep.worst
+    assert rep.values["(39)"][0] > 0 > rep.values["(39)"][1]
+    ex = exact_check(act, imp, tg)
+    assert ex.per_joint_pr == [True, False] and not ex.positive_real
+    tg2 = gains_from_sigma("svea_tc_df", act, [6.0, 8.0])     # 64 - 8 - 45 > 0
+    assert sufficient_condition(act, imp, tg2).satisfied
+    assert exact_check(act, imp, tg2).positive_real

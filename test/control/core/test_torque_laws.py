@@ -155,7 +155,7 @@ def simulate_discrete(ctrl, act, dt, n_steps, tau_d=1.0, tau_d_dot0=0.0):
 # --------------------------------------------------------------------------------------
 
 T_CONT = np.linspace(0.0, 1.0, 1001)
-TOL = 1e-3  # relative to the 1 Nm step
+TOL = 1e-5  # relative to the 1 Nm step (observed error ~1e-9)
 
 
 def test_sea_tc_df_step_matches_13_with_reference_impulse():
@@ -462,3 +462,30 @@ def test_make_torque_controller_rejects_sea_actuator(law):
     kw = dict(L_p=10.0, L_i=100.0) if law == "svea_tc_df" else dict(L_p=0.5, P_w=20.0, I_w=100.0)
     with pytest.raises(ConfigError, match="D_j"):
         make_torque_controller(SEA, TorqueGains.create(law, **kw))
+
+
+@pytest.mark.parametrize("law,act,kw", [
+    ("sea_tc_df", SEA, dict(L_d=0.3, L_p=4.0, L_i=2.0)),
+    ("svea_tc_df", SVEA, dict(L_p=12.0, L_i=50.0)),
+])
+def test_load_comp_scales_the_B_qddot_cancellation(law, act, kw):
+    # (10)/(16): tau_m contains load_comp * B * qddot and nothing else depends on load_comp
+    rng = np.random.default_rng(11)
+    inp = _random_inp(rng, 1)
+    full = make_torque_controller(act, TorqueGains.create(law, **kw))
+    part = make_torque_controller(act, TorqueGains.create(law, load_comp=0.25, **kw))
+    x = rng.normal(size=full.x.shape)
+    diff = part.output(x, inp) - full.output(x, inp)
+    np.testing.assert_allclose(diff, (0.25 - 1.0) * B * inp.est.qddot, rtol=1e-12)
+
+
+def test_svea_tc_vs_load_comp_scales_the_B_qddot_term():
+    # (43)-(44): tau_m = P_w (B L_p e + w) + I_w phi with w = (v - I_w z)/P_w and
+    # v = load_comp B qddot + tau_j + ...: an extra link acceleration a adds load_comp*B*a.
+    rng = np.random.default_rng(12)
+    c = SveaTcVs(SVEA, TorqueGains.create("svea_tc_vs", L_p=0.4, P_w=25.0, I_w=120.0, load_comp=0.7))
+    x = rng.normal(size=c.x.shape)
+    inp = _random_inp(rng, 1)
+    base = c.output(x, inp)
+    inp.est.qddot = inp.est.qddot + 2.0
+    np.testing.assert_allclose(c.output(x, inp) - base, 0.7 * B * 2.0, rtol=1e-12)

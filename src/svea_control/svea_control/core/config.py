@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
+import numpy as np
 import yaml
 
 from .params import (ActuatorParams, ConfigError, GravityParams, ImpedanceGains, SignalChainParams,
@@ -126,6 +127,10 @@ def torque_from_dict(t: Mapping[str, Any], actuator: ActuatorParams) -> TorqueGa
             raise ConfigError(f"torque.{explicit[0]}", "give either sigma (tuning rule) or explicit L gains, not both")
         if law == "svea_tc_vs" and "I_w" in t:
             raise ConfigError("torque.I_w", "svea_tc_vs tuned from sigma sets I_w = sigma*P_w; do not give I_w")
+        if law in ("sea_tc_df", "svea_tc_df"):
+            for k in ("P_w", "I_w"):
+                if k in t:
+                    raise ConfigError(f"torque.{k}", f"is not used by {law} (no velocity servo)")
         return gains_from_sigma(law, actuator, t["sigma"], P_w=t.get("P_w"), I_w=t.get("I_w"), **common)
     gains = {k: t[k] for k in ("L_d", "L_p", "L_i", "P_w", "I_w") if k in t}
     return TorqueGains.create(law, **gains, **common, n=actuator.n)
@@ -141,8 +146,10 @@ def controller_from_dict(d: Mapping[str, Any], actuator: ActuatorParams) -> Cont
             raise ConfigError(f"impedance.{k}", "missing")
     impedance = ImpedanceGains.create(imp["K_p"], imp["K_d"], n=actuator.n)
     torque = torque_from_dict(_section(d, "torque"), actuator)
-    if torque.law in ("svea_tc_df", "svea_tc_vs") and actuator.is_sea:
-        raise ConfigError("actuator.D_j", f"{torque.law} needs a viscous joint (D_j > 0)")
+    if torque.law in ("svea_tc_df", "svea_tc_vs"):
+        zero = np.flatnonzero(actuator.D_j <= 0.0)
+        if zero.size:
+            raise ConfigError(f"actuator.D_j[{int(zero[0])}]", f"{torque.law} needs a viscous joint (D_j > 0)")
     signal = signal_from_dict(_section(d, "signal", required=False))
     return ControllerConfig(impedance, torque, signal)
 

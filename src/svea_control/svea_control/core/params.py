@@ -118,10 +118,15 @@ class ActuatorParams:
         B_ = as_joint_array(f"{prefix}.B", B, n)
         K_ = as_joint_array(f"{prefix}.K_j", K_j, n)
         D_ = as_joint_array(f"{prefix}.D_j", D_j, n)
-        tmax = np.atleast_1d(np.asarray(tau_m_max, dtype=float))
+        try:
+            if isinstance(tau_m_max, bool) or any(isinstance(v, bool) for v in np.atleast_1d(tau_m_max).tolist()):
+                raise TypeError
+            tmax = np.atleast_1d(np.asarray(tau_m_max, dtype=float))
+        except (TypeError, ValueError):
+            raise ConfigError(f"{prefix}.tau_m_max", f"expected a number (inf: no limit), got {tau_m_max!r}") from None
         if tmax.size == 1:
             tmax = np.full(n, tmax[0])
-        if tmax.size != n or np.isnan(tmax).any():
+        if tmax.ndim != 1 or tmax.size != n or np.isnan(tmax).any():
             raise ConfigError(f"{prefix}.tau_m_max", f"expected {n} non-NaN values, got {tau_m_max!r}")
         check_range(f"{prefix}.B", B_, gt=0.0)
         check_range(f"{prefix}.K_j", K_, gt=0.0)

@@ -13,8 +13,9 @@ class SeaTcVs(TorqueController):
     thetadot_d = L_p e_tau + L_i int(e_tau)                          (38)
 
     thetadot implicitly feeds back tau_j' (thetadot = K_j^-1 tau_j' + qdot), so no
-    D-term is needed for a stable torque loop; but the relative degree from qdot
-    to tau_j is two, so the link-side port is never passive.  With
+    D-term is needed for a stable torque loop; but the link-side port is not
+    passive (the paper argues by relative degree, footnote 5; the exact check in
+    passivity.py finds Re G(jw) < 0 in a frequency band for every gain set tried).  With
     ``gravity_ff`` the B K_j^-1 tau_g'' term of Remark 3 is added.
     States: ``xi`` = int(e_tau), ``phi`` = theta_d - theta.
     """

@@ -1,0 +1,144 @@
+"""Typed conversions between core signals (numpy arrays, int nanosecond stamps)
+and standard messages, with validation: a malformed message raises
+:class:`MessageError` naming the field, and is never turned into numbers."""
+
+from __future__ import annotations
+
+import array
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from sensor_msgs.msg import JointState
+
+
+class MessageError(ValueError):
+    """A message that must be refused (wrong length, NaN, out of range)."""
+
+
+def ns_to_stamp(ns: int) -> Time:
+    """Integer nanoseconds -> builtin_interfaces/Time."""
+    return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+
+
+def stamp_to_ns(stamp: Time) -> int:
+    """builtin_interfaces/Time -> integer nanoseconds."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def _arr(values: np.ndarray | Sequence[float]) -> array.array:
+    return array.array("d", np.asarray(values, dtype=float).tobytes())
+
+
+def joint_state(names: Sequence[str], stamp_ns: int, position: np.ndarray | None = None,
+                velocity: np.ndarray | None = None, effort: np.ndarray | None = None) -> JointState:
+    """Build a JointState; absent fields stay empty (as the message allows)."""
+    msg = JointState()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.name = list(names)
+    if position is not None:
+        msg.position = _arr(position)
+    if velocity is not None:
+        msg.velocity = _arr(velocity)
+    if effort is not None:
+        msg.effort = _arr(effort)
+    return msg
+
+
+def read_field(msg: JointState, field: str, n: int, *, limit: float | None = None) -> np.ndarray:
+    """One array field, checked: exactly ``n`` finite values within +-``limit``."""
+    raw = getattr(msg, field)
+    if len(raw) != n:
+        raise MessageError(f"{field}: expected {n} values, got {len(raw)}")
+    a = np.frombuffer(raw, dtype=float) if isinstance(raw, array.array) else np.asarray(raw, dtype=float)
+    if not np.all(np.isfinite(a)):
+        raise MessageError(f"{field}: non-finite value {a.tolist()}")
+    if limit is not None and np.any(np.abs(a) > limit):
+        raise MessageError(f"{field}: |value| above {limit:g}: {a.tolist()}")
+    return a.copy()
+
+
+@dataclass(frozen=True)
+class LinkState:
+    """``joint_states``: q, qdot, tau_j at ``stamp_ns``."""
+
+    stamp_ns: int
+    q: np.ndarray
+    qdot: np.ndarray
+    tau_j: np.ndarray
+
+    def to_msg(self, names: Sequence[str]) -> JointState:
+        return joint_state(names, self.stamp_ns, self.q, self.qdot, self.tau_j)
+
+    @classmethod
+    def from_msg(cls, msg: JointState, n: int) -> "LinkState":
+        return cls(stamp_to_ns(msg.header.stamp), read_field(msg, "position", n),
+                   read_field(msg, "velocity", n), read_field(msg, "effort", n))
+
+
+@dataclass(frozen=True)
+class MotorState:
+    """``motor_states``: theta, thetadot, tau_m applied at ``stamp_ns``."""
+
+    stamp_ns: int
+    theta: np.ndarray
+    thetadot: np.ndarray
+    tau_m: np.ndarray
+
+    def to_msg(self, names: Sequence[str]) -> JointState:
+        return joint_state(names, self.stamp_ns, self.theta, self.thetadot, self.tau_m)
+
+    @classmethod
+    def from_msg(cls, msg: JointState, n: int) -> "MotorState":
+        return cls(stamp_to_ns(msg.header.stamp), read_field(msg, "position", n),
+                   read_field(msg, "velocity", n), read_field(msg, "effort", n))
+
+
+@dataclass(frozen=True)
+class DesiredTorque:
+    """``tau_d``: tau_d (6), its time derivative and the q_d it was computed for,
+    answering the link state stamped ``stamp_ns``."""
+
+    stamp_ns: int
+    tau_d: np.ndarray
+    tau_d_dot: np.ndarray
+    q_d: np.ndarray
+
+    def to_msg(self, names: Sequence[str]) -> JointState:
+        return joint_state(names, self.stamp_ns, self.q_d, self.tau_d_dot, self.tau_d)
+
+    @classmethod
+    def from_msg(cls, msg: JointState, n: int, limit: float | None = None) -> "DesiredTorque":
+        return cls(stamp_to_ns(msg.header.stamp), read_field(msg, "effort", n, limit=limit),
+                   read_field(msg, "velocity", n), read_field(msg, "position", n))
+
+
+@dataclass(frozen=True)
+class TorqueCommand:
+    """``motor_torque_cmd``: tau_m answering the state stamped ``stamp_ns``."""
+
+    stamp_ns: int
+    tau_m: np.ndarray
+
+    def to_msg(self, names: Sequence[str]) -> JointState:
+        return joint_state(names, self.stamp_ns, effort=self.tau_m)
+
+    @classmethod
+    def from_msg(cls, msg: JointState, n: int, limit: float | None = None) -> "TorqueCommand":
+        return cls(stamp_to_ns(msg.header.stamp), read_field(msg, "effort", n, limit=limit))
+
+
+@dataclass(frozen=True)
+class TimedSetpoint:
+    """``q_d`` (position) or ``tau_ext`` (effort): ``value`` from ``stamp_ns`` on."""
+
+    stamp_ns: int
+    value: np.ndarray
+
+    def to_msg(self, names: Sequence[str], field: str) -> JointState:
+        return joint_state(names, self.stamp_ns, **{field: self.value})
+
+    @classmethod
+    def from_msg(cls, msg: JointState, n: int, field: str, limit: float | None = None) -> "TimedSetpoint":
+        return cls(stamp_to_ns(msg.header.stamp), read_field(msg, field, n, limit=limit))
