@@ -24,12 +24,15 @@ the fit sees a flat noise envelope, and 10 of the 60 verdicts flip (growth rates
 wrong or fragile fits on the strongly damped cells.  At 1e-12 / 1e-15 the growth
 rates agree with the vectorised run to ~1e-2 1/s.  Other tolerances/methods can be
 given (``--rtol/--atol/--method``); the verdict check then tells whether they are
-good enough.
+good enough.  (A higher-order solver is a stronger baseline: DOP853 at the same
+tolerances also matched the vectorised growth rates on 8 test cells and took ~6x
+less time than RK45 there; try ``--method DOP853``.)
 
-Baseline cost.  RK45 at these tolerances needs ~15 min for all 60 cells on the
-2-core reference machine, so by default an evenly spread subset
-(``--baseline-cells``, default 20) is timed and the total is EXTRAPOLATED,
-stratified by K_e (the dominant cost factor: K_e = 1e4 cells are ~10x dearer);
+Baseline cost.  RK45 at these tolerances needed 975 s (~16 min) for all 60 cells
+on the 2-core reference machine, so by default an evenly spread subset
+(``--baseline-cells``, default 24: two cells of every (K_e, sigma) stratum, K_j
+rotating) is timed and the total is EXTRAPOLATED stratum by stratum -- cost is set
+by K_e (K_e = 1e4 cells are ~10x dearer) and sigma (strongly damped cells are cheap);
 ``--baseline-cells all`` measures every cell.
 
 Goals (from the issue): full 60-cell grid in < 30 s, and >= 20x faster than the
@@ -155,30 +158,51 @@ def run_cell_naive(cell, *, duration: float, method: str, rtol: float, atol: flo
             "status": int(sol.status), "message": str(sol.message), "n_samples": int(t.size)}
 
 
-def spread_subset(n: int, k: int) -> list[int]:
-    """k indices evenly spread over range(n) (first and last included)."""
+def _stratum(c) -> tuple[float, float]:
+    """Cost stratum of a cell: (K_e, sigma).  Cost is set mostly by K_e (contact
+    stiffness -> step size) and sigma (stable high-sigma cells are cheap for the
+    adaptive solver); K_j matters little."""
+    return (c[0], c[2])
+
+
+def spread_subset(cells, k: int) -> list[int]:
+    """k cells evenly spread over the grid: round r takes one cell from every
+    (K_e, sigma) stratum, K_j rotating across strata and rounds, so any k that is a
+    multiple of the stratum count (12) samples every stratum equally."""
+    n = len(cells)
     if k >= n:
         return list(range(n))
-    if k <= 1:
-        return [n // 2]
-    return sorted({int(round(i * (n - 1) / (k - 1))) for i in range(k)})
-
-
-def extrapolate(cells, times: dict[int, float]) -> float:
-    """Full-grid baseline time from the timed cells: mean time per K_e stratum times the
-    stratum size (plain mean * N if a stratum has no timed cell); exact when all are timed."""
-    if len(times) == len(cells):
-        return sum(times.values())
-    strata: dict[float, list[int]] = {}
+    strata: dict[tuple[float, float], list[int]] = {}
     for i, c in enumerate(cells):
-        strata.setdefault(c[0], []).append(i)
-    if any(not any(i in times for i in members) for members in strata.values()):
-        return sum(times.values()) * len(cells) / len(times)
-    total = 0.0
-    for members in strata.values():
-        ts = [times[i] for i in members if i in times]
-        total += sum(ts) / len(ts) * len(members)
-    return total
+        strata.setdefault(_stratum(c), []).append(i)
+    order: list[int] = []
+    rounds = max(len(m) for m in strata.values())
+    for r in range(rounds):
+        # strata ordered sigma-major so that the first picks alternate K_e
+        for s, key in enumerate(sorted(strata, key=lambda st: (st[1], st[0]))):
+            members = strata[key]
+            if r < len(members):
+                order.append(members[(r + s) % len(members)])
+    return sorted(order[:k])
+
+
+def extrapolate(cells, times: dict[int, float]) -> tuple[float, str]:
+    """Full-grid baseline time from the timed cells: the mean time of each stratum times
+    its size, with (K_e, sigma) strata if all are sampled, else K_e strata, else the
+    plain mean * N.  Exact when every cell is timed."""
+    if len(times) == len(cells):
+        return sum(times.values()), "none (all cells measured)"
+    for name, key in (("stratified by (K_e, sigma)", _stratum), ("stratified by K_e", lambda c: c[0])):
+        strata: dict = {}
+        for i, c in enumerate(cells):
+            strata.setdefault(key(c), []).append(i)
+        if all(any(i in times for i in members) for members in strata.values()):
+            total = 0.0
+            for members in strata.values():
+                ts = [times[i] for i in members if i in times]
+                total += sum(ts) / len(ts) * len(members)
+            return total, name
+    return sum(times.values()) * len(cells) / len(times), "plain mean x N"
 
 
 # --------------------------------------------------------------------------------------------
@@ -188,9 +212,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=3, help="timed runs of the vectorised full grid")
     ap.add_argument("--duration", type=float, default=20.0, help="simulated seconds per cell")
     ap.add_argument("--dt", type=float, default=5e-4, help="RK4 step of the vectorised run")
-    ap.add_argument("--baseline-cells", default="20", metavar="K",
+    ap.add_argument("--baseline-cells", default="24", metavar="K",
                     help="time K evenly spread cells with solve_ivp and extrapolate the baseline "
-                         "to the full grid (stratified by K_e); 'all' measures every cell")
+                         "to the full grid (per (K_e, sigma) stratum); 'all' measures every cell")
     ap.add_argument("--method", default="RK45", help="solve_ivp method of the baseline")
     ap.add_argument("--rtol", type=float, default=1e-12,
                     help="solve_ivp rtol (1e-6 flips 10/60 verdicts, see module docstring)")
@@ -244,7 +268,7 @@ def main(argv: list[str] | None = None) -> int:
     vec_med = statistics.median(vec_times)
 
     # -- 2. naive per-cell baseline --------------------------------------------------------------
-    idx = spread_subset(n, n_base)
+    idx = spread_subset(cells, n_base)
     extrapolated = len(idx) < n
     print(f"baseline: solve_ivp({a.method}, rtol={a.rtol:g}, atol={a.atol:g}) per cell, "
           f"{len(idx)}/{n} cells{' (subset, will extrapolate)' if extrapolated else ''}")
@@ -262,7 +286,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  [{j + 1:2d}/{len(idx)}] K_e={ke:g} K_j={kj:g} sigma={s:g}: {base_times[i]:6.2f} s, "
                   f"nfev={br['nfev']}, g={br['growth_rate']:+.4f}  (eta {eta:.0f} s)", flush=True)
     base_measured = sum(base_times.values())
-    base_total = extrapolate(cells, base_times)
+    base_total, extrap_how = extrapolate(cells, base_times)
     load_end = _loadavg()
 
     # -- 3. verdict agreement --------------------------------------------------------------------
@@ -300,7 +324,7 @@ def main(argv: list[str] | None = None) -> int:
           f"over {a.repeats} runs {[round(x, 3) for x in vec_times]}")
     if extrapolated:
         print(f"naive baseline: {base_measured:.2f} s measured on {len(idx)} cells, "
-              f"EXTRAPOLATED (stratified by K_e) to {n} cells: {base_total:.2f} s")
+              f"EXTRAPOLATED ({extrap_how}) to {n} cells: {base_total:.2f} s")
     else:
         print(f"naive baseline: {base_total:.2f} s measured on all {n} cells "
               f"(mean {base_total / n:.2f} s/cell)")
@@ -325,7 +349,7 @@ def main(argv: list[str] | None = None) -> int:
         "baseline": {"method": f"scipy.integrate.solve_ivp {a.method} per cell (N = 1)",
                      "rtol": a.rtol, "atol": a.atol, "cells_timed": len(idx), "cells_total": n,
                      "extrapolated": extrapolated,
-                     "extrapolation": "mean time per K_e stratum x stratum size" if extrapolated else None,
+                     "extrapolation": extrap_how,
                      "measured_s": base_measured, "total_s": base_total,
                      "per_cell": [{"cell": list(cells[i]), "time_s": base_times[i], "nfev": base_rows[i]["nfev"],
                                    "status": base_rows[i]["status"], "growth_rate": base_rows[i]["growth_rate"],

@@ -18,6 +18,9 @@ setup(
     entry_points={
         "console_scripts": [
             "svea-sim = svea_sim.cli:main",
+            "svea-bringup = svea_sim.bringup:main",
+            "plant = svea_sim.nodes.plant:main",
+            "svea_stack = svea_sim.nodes.composed:main",
         ],
     },
 )

@@ -10,7 +10,11 @@ from pathlib import Path
 import pytest
 
 PACKAGES = ("svea_msgs_py", "svea_control", "svea_sim")
-EXECUTABLES = {"svea_control": "svea-gains", "svea_sim": "svea-sim"}
+# every console script, where `ros2 run <pkg> <exe>` looks for it
+EXECUTABLES = {
+    "svea_control": ("svea-gains", "svea-scenario", "torque_controller", "impedance_controller", "scenario_driver"),
+    "svea_sim": ("svea-sim", "svea-bringup", "plant", "svea_stack"),
+}
 
 
 def files_under(root: Path) -> set:
@@ -60,10 +64,11 @@ def colcon_install(tmp_path_factory, repo_root):
 
 def test_colcon_build_installs_everything(colcon_install, repo_root, ros_env):
     install = colcon_install
-    for pkg, exe in EXECUTABLES.items():
-        path = install / pkg / "lib" / pkg / exe
-        assert path.is_file(), f"{path} missing (setup.cfg install_scripts?)"
-        assert os.access(path, os.X_OK), f"{path} not executable"
+    for pkg, exes in EXECUTABLES.items():
+        for exe in exes:
+            path = install / pkg / "lib" / pkg / exe
+            assert path.is_file(), f"{path} missing (setup.cfg install_scripts?)"
+            assert os.access(path, os.X_OK), f"{path} not executable"
     for pkg in PACKAGES:
         marker = install / pkg / "share" / "ament_index" / "resource_index" / "packages" / pkg
         merged = install / "share" / "ament_index" / "resource_index" / "packages" / pkg
@@ -85,8 +90,9 @@ def test_venv_has_pip_installed_packages(repo_root, ros_env):
         marker = prefix / "share" / "ament_index" / "resource_index" / "packages" / pkg
         assert marker.is_file(), f"{marker} missing: {hint}"
         assert (prefix / "share" / pkg / "package.xml").is_file(), hint
-    for exe in EXECUTABLES.values():
-        assert os.access(prefix / "bin" / exe, os.X_OK), f"{prefix / 'bin' / exe} missing: {hint}"
+    for exes in EXECUTABLES.values():
+        for exe in exes:
+            assert os.access(prefix / "bin" / exe, os.X_OK), f"{prefix / 'bin' / exe} missing: {hint}"
 
     installed = files_under(prefix / "share" / "svea_control" / "config")
     assert installed == files_under(repo_root / "config"), hint

@@ -1,9 +1,12 @@
 """QoS profiles of the svea topics.
 
-* :data:`CONTROL` -- the cyclic state / command / tau_d topics: reliable (lockstep
-  needs every sample; in real-time mode at most one sample per topic is in flight
-  per cycle, so retransmission costs little), keep-last 1 (a late sample is
-  superseded by the next, never queued), volatile.
+* :data:`CONTROL` -- how the controllers and the plant *read* the cyclic state /
+  command / tau_d topics: reliable (lockstep needs every sample), keep-last 1 (a
+  late sample is superseded by the next, never queued), volatile.
+* :data:`CONTROL_PUB` -- how those topics are *written*: the same but keep-last
+  100, so that a slower reader that wants every sample (a recorder) gets the
+  backlog retransmitted instead of losing what the writer already replaced.
+* :data:`RECORD` -- readers that must see every sample: reliable, keep-last 1000.
 * :data:`SETPOINT` -- timed set-points (``q_d``, ``tau_ext``): reliable,
   transient-local, depth 100, so that a schedule sent ahead of time reaches a node
   that starts later and no event of a burst is lost.
@@ -17,6 +20,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 CONTROL = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
+CONTROL_PUB = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+RECORD = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
 CONTROL_BEST_EFFORT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                                  reliability=ReliabilityPolicy.BEST_EFFORT,
                                  durability=DurabilityPolicy.VOLATILE)
@@ -29,5 +38,10 @@ DIAGNOSTICS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 
 
 def control(reliable: bool = True) -> QoSProfile:
-    """The cyclic-topic profile, reliable or best effort."""
+    """The cyclic-topic reader profile, reliable or best effort."""
     return CONTROL if reliable else CONTROL_BEST_EFFORT
+
+
+def control_pub(reliable: bool = True) -> QoSProfile:
+    """The cyclic-topic writer profile, reliable or best effort."""
+    return CONTROL_PUB if reliable else CONTROL_BEST_EFFORT

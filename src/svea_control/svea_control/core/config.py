@@ -190,3 +190,43 @@ def config_dir() -> Path:
         if (cand / "systems").is_dir():
             return cand
     raise ConfigError("config", "cannot find the svea config folder (share/svea_control/config)")
+
+
+def resolve_config(path_or_name: str | Path, sub: str) -> Path:
+    """A config file given as a path, or as a name (with or without .yaml) under
+    ``config/<sub>/`` of the shipped config folder."""
+    p = Path(path_or_name)
+    if p.is_file():
+        return p
+    root = config_dir() / sub
+    for cand in (root / p, root / f"{p}.yaml"):
+        if cand.is_file():
+            return cand
+    raise ConfigError(str(path_or_name), f"no such config file (looked in the working directory and {root})")
+
+
+TORQUE_PARAM_KEYS = ("law", "sigma", "L_d", "L_p", "L_i", "P_w", "I_w", "load_comp", "gravity_ff")
+
+
+def torque_from_params(values: Mapping[str, Any], actuator: ActuatorParams) -> TorqueGains:
+    """Torque gains from flat node parameters: ``sigma`` non-empty selects the tuning
+    rule (with ``P_w``/``I_w`` for the velocity-servo laws), else the explicit L gains."""
+    law = values["law"]
+    sigma = list(values.get("sigma") or [])
+    common = {k: values[k] for k in ("load_comp", "gravity_ff") if k in values}
+    if sigma:
+        pw = list(values.get("P_w") or []) or None
+        iw = list(values.get("I_w") or []) or None
+        return gains_from_sigma(law, actuator, sigma, P_w=pw if law in ("svea_tc_vs", "sea_tc_vs") else None,
+                                I_w=iw if law == "sea_tc_vs" else None, **common)
+    gains = {k: list(values[k]) for k in ("L_d", "L_p", "L_i", "P_w", "I_w") if list(values.get(k) or [])}
+    return TorqueGains.create(law, **gains, **common, n=actuator.n)
+
+
+def torque_to_params(tg: TorqueGains) -> dict[str, Any]:
+    """The flat parameter values that reproduce ``tg`` (inverse of torque_from_params)."""
+    out: dict[str, Any] = {"law": tg.law, "load_comp": float(tg.load_comp), "gravity_ff": bool(tg.gravity_ff)}
+    out["sigma"] = [] if tg.sigma is None else tg.sigma.tolist()
+    for k in ("L_d", "L_p", "L_i", "P_w", "I_w"):
+        out[k] = getattr(tg, k).tolist()
+    return out

@@ -38,10 +38,14 @@ class LowPass:
     """
 
     def __init__(self, fc: float | None, dt: float, n: int) -> None:
-        self.fc = fc
-        self.alpha = 1.0 if fc is None else 1.0 - math.exp(-2.0 * math.pi * fc * dt)
+        self.set_cutoff(fc, dt)
         self.y = np.zeros(n)
         self._primed = False
+
+    def set_cutoff(self, fc: float | None, dt: float) -> None:
+        """New cut-off; the filter state is kept (no output jump)."""
+        self.fc = fc
+        self.alpha = 1.0 if fc is None else 1.0 - math.exp(-2.0 * math.pi * fc * dt)
 
     def reset(self, value: np.ndarray | float = 0.0) -> None:
         self.y = np.broadcast_to(np.asarray(value, dtype=float), self.y.shape).copy()
@@ -121,6 +125,19 @@ class SignalChain:
         self._qddot = FilteredDerivative(params.fc_qddot, dt, n)
         self._thetadot = FilteredDerivative(params.fc_thetadot, dt, n)
         self._tau_j_dot = FilteredDerivative(params.fc_tau_j_dot, dt, n)
+
+    def set_params(self, params: SignalChainParams) -> None:
+        """Change the filter cut-offs at a cycle boundary, keeping every filter's
+        state (bumpless); the rate and resolutions are fixed by the hardware."""
+        old = self.params
+        for k in ("rate_hz", "encoder_resolution", "tau_j_resolution"):
+            if getattr(params, k) != getattr(old, k):
+                raise ValueError(f"signal.{k} cannot change at runtime ({getattr(old, k)} -> {getattr(params, k)})")
+        dt = params.dt
+        for fd, fc in ((self._qdot, params.fc_qdot), (self._qddot, params.fc_qddot),
+                       (self._thetadot, params.fc_thetadot), (self._tau_j_dot, params.fc_tau_j_dot)):
+            fd.lpf.set_cutoff(fc, dt)
+        self.params = params
 
     def reset(self, q: np.ndarray, theta: np.ndarray, tau_j: np.ndarray) -> None:
         """Start at rest at the given measured values (no derivative kick)."""

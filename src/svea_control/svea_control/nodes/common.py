@@ -1,0 +1,133 @@
+"""Helpers shared by the svea nodes: parameter descriptors, executors, spinning
+until SIGINT/SIGTERM with a clean exit code, diagnostics."""
+
+from __future__ import annotations
+
+import math
+import sys
+from typing import Any, Callable, Iterable, Sequence
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.task import Future
+
+EXECUTORS = ("events", "single")
+SUMMARY_TAG = "SVEA_NODE_SUMMARY "
+"""Prefix of the one JSON line a node prints on shutdown (read by svea-bringup)."""
+
+
+def print_summary(node: Node, values: dict[str, Any]) -> None:
+    """Print the node's final counters as one JSON line on stdout."""
+    import json
+
+    def clean(v: Any) -> Any:
+        if isinstance(v, float) and not math.isfinite(v):
+            return None
+        return v
+    print(SUMMARY_TAG + json.dumps({"node": node.get_fully_qualified_name(),
+                                    **{k: clean(v) for k, v in values.items()}}), flush=True)
+
+
+def descriptor(description: str, *, lo: float | None = None, hi: float | None = None,
+               integer: bool = False, read_only: bool = False, constraints: str = "") -> ParameterDescriptor:
+    """A ParameterDescriptor with an optional range (rcl checks scalar ranges itself;
+    array elements are checked by the node's set-parameters callback)."""
+    d = ParameterDescriptor(description=description, read_only=read_only, additional_constraints=constraints)
+    if lo is not None or hi is not None:
+        if integer:
+            d.integer_range = [IntegerRange(from_value=int(lo if lo is not None else -(2**62)),
+                                            to_value=int(hi if hi is not None else 2**62), step=0)]
+        else:
+            d.floating_point_range = [FloatingPointRange(from_value=float(lo if lo is not None else -1e300),
+                                                         to_value=float(hi if hi is not None else 1e300), step=0.0)]
+    return d
+
+
+def declare(node: Node, name: str, default: Any, description: str, **kw: Any) -> Any:
+    """Declare one parameter with a descriptor and return its (possibly overridden) value."""
+    return node.declare_parameter(name, default, descriptor(description, **kw)).value
+
+
+def params_dict(params: Sequence[Parameter]) -> dict[str, Any]:
+    return {p.name: p.value for p in params}
+
+
+def reject(reason: str) -> SetParametersResult:
+    return SetParametersResult(successful=False, reason=reason)
+
+
+def accept() -> SetParametersResult:
+    return SetParametersResult(successful=True)
+
+
+def status(node: Node, level: bytes, message: str, values: dict[str, Any]) -> DiagnosticStatus:
+    """One DiagnosticStatus named after the node."""
+    def fmt(v: Any) -> str:
+        if isinstance(v, float):
+            return "nan" if math.isnan(v) else f"{v:.6g}"
+        return str(v)
+    return DiagnosticStatus(level=level, name=node.get_fully_qualified_name(), message=message,
+                            hardware_id=node.get_name(),
+                            values=[KeyValue(key=k, value=fmt(v)) for k, v in values.items()])
+
+
+def diagnostics_msg(node: Node, statuses: Iterable[DiagnosticStatus]) -> DiagnosticArray:
+    msg = DiagnosticArray()
+    msg.header.stamp = node.get_clock().now().to_msg()
+    msg.status = list(statuses)
+    return msg
+
+
+def make_executor(kind: str = "events"):
+    """``events``: rclpy's EventsExecutor (far lighter on CPU); ``single``:
+    SingleThreadedExecutor."""
+    if kind == "events":
+        import rclpy.experimental  # noqa: F401  (not imported by rclpy itself)
+        return rclpy.experimental.EventsExecutor()
+    if kind == "single":
+        return SingleThreadedExecutor()
+    raise ValueError(f"executor must be one of {EXECUTORS}, got {kind!r}")
+
+
+def spin_nodes(nodes: Sequence[Node], executor: str = "events",
+               until: Callable[[], bool] | None = None) -> int:
+    """Spin until SIGINT/SIGTERM (or ``until()``), destroy the nodes, return 0.
+
+    The EventsExecutor's ``spin()`` ignores signals, so it is driven with
+    ``spin_until_future_complete`` on a never-completed future in short slices.
+    """
+    ex = make_executor(executor)
+    for n in nodes:
+        ex.add_node(n)
+    never = Future()
+    try:
+        while rclpy.ok() and not (until is not None and until()):
+            ex.spin_until_future_complete(never, timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for n in nodes:
+            close = getattr(n, "close", None)
+            if close is not None:
+                close()
+            n.destroy_node()
+        ex.shutdown(timeout_sec=1.0)
+        rclpy.try_shutdown()
+    return 0
+
+
+def main_for(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
+    """Console-script entry: init rclpy with the process arguments, run one node."""
+    rclpy.init(args=list(args) if args is not None else sys.argv)
+    try:
+        node = node_factory()
+    except Exception as exc:  # noqa: BLE001 - a bad parameter must end the process with its reason
+        print(f"error: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = node.get_parameter("executor").value if node.has_parameter("executor") else "events"
+    return spin_nodes([node], executor)

@@ -1,0 +1,351 @@
+"""``torque_controller``: the inner joint-torque loop as a node.
+
+Triggered by each link state (``joint_states``; ``motor_states`` too for the
+velocity-servo laws): runs the Fig. 11 signal chain and one ``step`` of the core
+torque law chosen by the ``law`` parameter, and publishes ``motor_torque_cmd``
+stamped with the state it answers.  tau_d comes from the impedance node; the
+command uses the newest tau_d at most ``tau_d_max_age`` cycles older than the
+state (0: only the tau_d that answers this very state -- lockstep).
+
+Runtime tuning: ``sigma``, the explicit L gains, ``load_comp`` and the filter
+cut-offs change through the parameter services; a change is validated by the
+passivity guard together with the impedance node's K_p, K_d and takes effect at
+the next cycle boundary, bumplessly (the integrator absorbs the output step).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any, Sequence
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from svea_msgs_py import qos, topics
+from svea_msgs_py.convert import DesiredTorque, LinkState, MessageError, MotorState, TorqueCommand
+
+from ..core import ConfigError, ImpedanceGains, SignalChain, TorqueLoopInput, make_gravity, make_torque_controller
+from ..core.config import (load_controller, load_system, resolve_config, torque_from_params, torque_to_params)
+from ..core.guard import check_gains
+from ..core.params import ActuatorParams, SignalChainParams
+from ..core.signals import JointEstimate
+from ..timing import LatencyWindow, RateMeter
+from .common import accept, declare, diagnostics_msg, main_for, print_summary, reject, status
+from .gains_sync import IMPEDANCE_PARAM_KEYS, PeerGains
+
+FILTER_KEYS = ("fc_qdot", "fc_qddot", "fc_thetadot", "fc_tau_j_dot")
+TUNABLE = set(("sigma", "L_d", "L_p", "L_i", "P_w", "I_w", "load_comp", "allow_unsafe_gains") + FILTER_KEYS)
+
+
+def _fc(v: float) -> float | None:
+    return None if v <= 0.0 else float(v)
+
+
+def signal_from_params(v: dict[str, Any]) -> SignalChainParams:
+    """The signal chain from flat parameters (cut-off 0 means no filter)."""
+    return SignalChainParams(rate_hz=float(v["rate_hz"]), encoder_resolution=float(v["encoder_resolution"]),
+                             tau_j_resolution=float(v["tau_j_resolution"]),
+                             **{k: _fc(float(v[k])) for k in FILTER_KEYS})
+
+
+def declare_hardware(node: Node, system_file: str) -> Any:
+    """Declare the read-only actuator limits from the system file; return the SystemConfig."""
+    system = load_system(resolve_config(system_file, "systems"))
+    a = system.actuator
+    vals = {}
+    for name, arr, desc in (("B", a.B, "motor inertia, link side [kg m^2]"),
+                            ("K_j", a.K_j, "joint stiffness [Nm/rad]"),
+                            ("D_j", a.D_j, "joint viscosity [Nm s/rad] (0: SEA)"),
+                            ("tau_m_max", a.tau_m_max, "motor torque limit [Nm]")):
+        vals[name] = declare(node, name, arr.tolist(), desc + " (hardware, read-only)", read_only=True)
+    from ..core.params import ActuatorParams  # local: keeps the import list of the module short
+    actuator = ActuatorParams.create(vals["B"], vals["K_j"], vals["D_j"], vals["tau_m_max"], n=system.n)
+    return system, actuator
+
+
+class TorqueControllerNode(Node):
+    """The inner torque loop node (see module docstring)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        kwargs.setdefault("namespace", topics.NAMESPACE)
+        super().__init__(topics.TORQUE_CONTROLLER, **kwargs)
+        declare(self, "executor", "events", "executor: events or single", read_only=True)
+        sys_file = declare(self, "system_file", "table2_svea", "system YAML (path or name under config/systems)",
+                           read_only=True)
+        ctl_file = declare(self, "controller_file", "sim_svea_tc_df",
+                           "controller YAML (path or name under config/controllers): defaults of the gains",
+                           read_only=True)
+        self.system, self.actuator = declare_hardware(self, sys_file)
+        n = self.actuator.n
+        self.n = n
+        ctl = load_controller(resolve_config(ctl_file, "controllers"), self.actuator)
+        tp = torque_to_params(ctl.torque)
+        declare(self, "law", tp["law"], "torque law: sea_tc_df, svea_tc_df, svea_tc_vs, sea_tc_vs", read_only=True)
+        declare(self, "sigma", tp["sigma"] or Parameter.Type.DOUBLE_ARRAY, "tuning parameter per joint, rules (46)/(47); "
+                "empty: use the explicit L gains", constraints="each > 0")
+        for k, d in (("L_d", "D gain of (12)"), ("L_p", "P gain of (12)/(18)/(44)"), ("L_i", "I gain of (12)/(18)"),
+                     ("P_w", "velocity servo P gain (43)/(37)"), ("I_w", "velocity servo I gain (43)/(37)")):
+            declare(self, k, tp[k], d + " per joint; used when sigma is empty (P_w also with sigma for TC-VS)",
+                    constraints="each >= 0")
+        declare(self, "load_comp", tp["load_comp"], "B*qddot compensation factor (never over-compensate, IV-C)",
+                lo=0.0, hi=1.0)
+        declare(self, "gravity_ff", tp["gravity_ff"], "tau_g feed-forward terms of (10)/(16)/(44)", read_only=True)
+        sp = ctl.signal
+        declare(self, "rate_hz", sp.rate_hz, "control rate [Hz] (the plant/hardware cycle)", lo=1.0, hi=20000.0,
+                read_only=True)
+        declare(self, "encoder_resolution", sp.encoder_resolution, "encoder quantisation [rad]", lo=0.0,
+                read_only=True)
+        declare(self, "tau_j_resolution", sp.tau_j_resolution, "torque sensor quantisation [Nm]", lo=0.0,
+                read_only=True)
+        for k in FILTER_KEYS:
+            v = getattr(sp, k)
+            declare(self, k, 0.0 if v is None else float(v), f"low-pass cut-off [Hz] of {k[3:]} (0: none)",
+                    lo=0.0, hi=0.5 * sp.rate_hz)
+        declare(self, "allow_unsafe_gains", False, "apply gain changes that violate the passivity condition")
+        declare(self, "tau_d_max_age", 0, "use a tau_d at most this many cycles older than the state "
+                "(0: only the one answering it)", lo=0, hi=1000, integer=True)
+        declare(self, "tau_d_limit", float(10.0 * np.max(self.actuator.tau_m_max)) if np.all(
+            np.isfinite(self.actuator.tau_m_max)) else 1e6, "refuse tau_d messages beyond this magnitude [Nm]",
+            lo=0.0, read_only=True)
+        declare(self, "peer", topics.IMPEDANCE_CONTROLLER, "impedance node whose K_p, K_d the guard uses",
+                read_only=True)
+        declare(self, "start_enabled", True, "answer states with the control law from the start", read_only=True)
+        declare(self, "joint_names", topics.joint_names(n), "joint names", read_only=True)
+        declare(self, "qos_reliable", True, "reliable (true) or best-effort cyclic topics", read_only=True)
+
+        vals = self._values()
+        self.gains = torque_from_params(vals, self.actuator)
+        self.signal = signal_from_params(vals)
+        self.chain = SignalChain(self.signal, n)
+        self.ctrl = make_torque_controller(self.actuator, self.gains, make_gravity(self.system.gravity))
+        self.needs_motor = self.gains.law in ("svea_tc_vs", "sea_tc_vs")
+        self.names = list(vals["joint_names"])
+        self.period_ns = 1e9 / self.signal.rate_hz
+
+        peer_fqn = topics.fqn(vals["peer"], self.get_namespace())
+        self.impedance = ctl.impedance
+        self.peer = PeerGains(self, peer_fqn, IMPEDANCE_PARAM_KEYS,
+                              {"stiffness": ctl.impedance.K_p.tolist(), "damping": ctl.impedance.K_d.tolist()},
+                              self._on_peer_change)
+        self.verdict = check_gains(self.actuator, self.impedance, self.gains, vals["allow_unsafe_gains"])
+        if not self.verdict.accepted:
+            raise ConfigError("torque", self.verdict.reason)
+        self.combined_violation = False
+
+        self._pending_gains = None
+        self._pending_signal: SignalChainParams | None = None
+        self.enabled = bool(vals["start_enabled"])
+        self.state: LinkState | None = None
+        self.motor: MotorState | None = None
+        self.tau_d: DesiredTorque | None = None
+        self._answered = -1
+        self._last_cmd: JointState | None = None
+        self._primed = False
+        self.counts = {"commands": 0, "rejected_state": 0, "rejected_motor": 0, "rejected_tau_d": 0,
+                       "tau_d_too_old": 0, "skipped_states": 0, "nonfinite_output": 0}
+        self.compute_time = LatencyWindow(5000)
+        self.tau_d_age = LatencyWindow(5000)
+        self.rate = RateMeter()
+
+        q = qos.control(bool(vals["qos_reliable"]))
+        qp = qos.control_pub(bool(vals["qos_reliable"]))
+        self.pub_cmd = self.create_publisher(JointState, topics.MOTOR_TORQUE_CMD, qp)
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, q)
+        if self.needs_motor:
+            self.create_subscription(JointState, topics.MOTOR_STATES, self._on_motor, q)
+        self.create_subscription(JointState, topics.TAU_D, self._on_tau_d, q)
+        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
+        self.create_service(Trigger, topics.ENABLE, self._srv_enable)
+        self.create_service(Trigger, topics.DISABLE, self._srv_disable)
+        self.create_service(Trigger, topics.RESET_INTEGRATORS, self._srv_reset)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self.get_logger().info(f"{self.gains.law} ready: {self.verdict.reason}")
+
+    # -- parameters ------------------------------------------------------------------------
+    def _values(self, override: Sequence[Parameter] = ()) -> dict[str, Any]:
+        names = ("law", "sigma", "L_d", "L_p", "L_i", "P_w", "I_w", "load_comp", "gravity_ff", "rate_hz",
+                 "encoder_resolution", "tau_j_resolution", "allow_unsafe_gains", "tau_d_max_age", "peer",
+                 "start_enabled", "joint_names", "qos_reliable", "tau_d_limit") + FILTER_KEYS
+        v = {k: self.get_parameter(k).value for k in names}
+        v.update({p.name: p.value for p in override})
+        return v
+
+    def _on_set_parameters(self, params: Sequence[Parameter]):
+        names = {p.name for p in params}
+        if not names & TUNABLE:
+            return accept()
+        v = self._values(params)
+        try:
+            gains = torque_from_params(v, self.actuator)
+            signal = signal_from_params(v)
+        except ConfigError as exc:
+            return reject(f"rejected: {exc}")
+        verdict = check_gains(self.actuator, self.peer_impedance(), gains, bool(v["allow_unsafe_gains"]))
+        if not verdict.accepted:
+            return reject(verdict.reason)
+        if verdict.unsafe:
+            self.get_logger().warning(verdict.reason)
+        self._pending_gains, self._pending_signal, self.verdict = gains, signal, verdict
+        return accept()
+
+    def peer_impedance(self) -> ImpedanceGains:
+        v = self.peer.values
+        return ImpedanceGains.create(v["stiffness"], v["damping"], n=self.n)
+
+    def _on_peer_change(self, values: dict[str, Any]) -> None:
+        try:
+            imp = self.peer_impedance()
+        except ConfigError as exc:
+            self.get_logger().error(f"peer gains unusable: {exc}")
+            return
+        self.impedance = imp
+        v = check_gains(self.actuator, imp, self._pending_gains or self.gains,
+                        bool(self.get_parameter("allow_unsafe_gains").value))
+        self.verdict = v
+        self.combined_violation = not v.accepted
+        if self.combined_violation:
+            self.get_logger().error(f"combined gains violate the passivity condition: {v.reason}")
+
+    def _apply_pending(self, inp: TorqueLoopInput) -> None:
+        if self._pending_signal is not None and self._pending_signal != self.signal:
+            self.signal = self._pending_signal
+            self.chain.set_params(self.signal)
+        if self._pending_gains is not None:
+            self.ctrl.set_gains(self._pending_gains, inp)
+            self.gains = self._pending_gains
+        self._pending_gains = None
+        self._pending_signal = None
+
+    # -- cycle ---------------------------------------------------------------------------------
+    def _on_state(self, msg: JointState) -> None:
+        try:
+            st = LinkState.from_msg(msg, self.n)
+        except MessageError as exc:
+            self.counts["rejected_state"] += 1
+            self.get_logger().warning(f"joint_states refused: {exc}", throttle_duration_sec=1.0)
+            return
+        if st.stamp_ns <= self._answered:
+            if st.stamp_ns == self._answered and self._last_cmd is not None:
+                self.pub_cmd.publish(self._last_cmd)  # a repeated state: our answer may have been lost
+            return
+        if self.state is not None and self.state.stamp_ns != self._answered and st.stamp_ns > self.state.stamp_ns:
+            self.counts["skipped_states"] += 1
+        self.state = st
+        self._try_compute()
+
+    def _on_motor(self, msg: JointState) -> None:
+        try:
+            self.motor = MotorState.from_msg(msg, self.n)
+        except MessageError as exc:
+            self.counts["rejected_motor"] += 1
+            self.get_logger().warning(f"motor_states refused: {exc}", throttle_duration_sec=1.0)
+            return
+        self._try_compute()
+
+    def _on_tau_d(self, msg: JointState) -> None:
+        try:
+            self.tau_d = DesiredTorque.from_msg(msg, self.n, limit=float(self.get_parameter("tau_d_limit").value))
+        except MessageError as exc:
+            self.counts["rejected_tau_d"] += 1
+            self.get_logger().warning(f"tau_d refused: {exc}", throttle_duration_sec=1.0)
+            return
+        self._try_compute()
+
+    def _try_compute(self) -> None:
+        st, td = self.state, self.tau_d
+        if st is None or td is None or st.stamp_ns <= self._answered:
+            return
+        if self.needs_motor and (self.motor is None or self.motor.stamp_ns != st.stamp_ns):
+            return
+        age = int(round((st.stamp_ns - td.stamp_ns) / self.period_ns))
+        if age < 0:
+            return  # tau_d for a state not seen yet: wait for that state
+        if age > int(self.get_parameter("tau_d_max_age").value):
+            if age > 1000:
+                self.counts["tau_d_too_old"] += 1
+            return
+        t0 = time.perf_counter_ns()
+        tau_m = self._compute(st, td)
+        self._answered = st.stamp_ns
+        self._last_cmd = TorqueCommand(st.stamp_ns, tau_m).to_msg(self.names)
+        self.pub_cmd.publish(self._last_cmd)
+        self.counts["commands"] += 1
+        self.rate.tick()
+        self.compute_time.add((time.perf_counter_ns() - t0) * 1e-9)
+        self.tau_d_age.add(age)
+
+    def _compute(self, st: LinkState, td: DesiredTorque) -> np.ndarray:
+        """One cycle of the core law (the whole computation is in svea_control.core)."""
+        zero = np.zeros(self.n)
+        theta = self.motor.theta if self.motor is not None else zero
+        q_m, th_m, tj_m = self.chain.measure(st.q, theta, st.tau_j)
+        if not self._primed:
+            self.chain.reset(q_m, th_m, tj_m)
+            self._primed = True
+        est: JointEstimate = self.chain.update(q_m, th_m, tj_m)
+        inp = TorqueLoopInput(est, td.tau_d, td.tau_d_dot)
+        self._apply_pending(inp)
+        if not self.enabled:
+            return zero  # safe torque off: filters stay warm, the law does not run
+        tau_m = self.ctrl.step(inp, self.signal.dt)
+        if not np.all(np.isfinite(tau_m)):
+            self.counts["nonfinite_output"] += 1
+            self.ctrl.reset()
+            return zero
+        return tau_m
+
+    # -- services --------------------------------------------------------------------------------
+    def _srv_enable(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        if not self.enabled:
+            self.ctrl.reset()
+        self.enabled = True
+        res.success, res.message = True, "enabled (integrators reset)"
+        return res
+
+    def _srv_disable(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        self.enabled = False
+        res.success, res.message = True, "disabled: commanding zero motor torque (safe torque off)"
+        return res
+
+    def _srv_reset(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        self.ctrl.reset()
+        res.success, res.message = True, "integrators reset"
+        return res
+
+    # -- diagnostics -------------------------------------------------------------------------------
+    def diagnostics(self) -> DiagnosticStatus:
+        lat = self.compute_time.percentiles()
+        v = self.verdict
+        level = DiagnosticStatus.OK
+        msg = "running" if self.enabled else "disabled (safe torque off)"
+        if self.combined_violation or (v.unsafe and v.accepted):
+            level, msg = DiagnosticStatus.WARN, "gains violate the passivity condition"
+            if self.combined_violation:
+                level = DiagnosticStatus.ERROR
+        vals = {"law": self.gains.law, "enabled": self.enabled, "loop_rate_hz": self.rate.read(),
+                "compute_p50_us": lat["p50_us"], "compute_p99_us": lat["p99_us"], "compute_max_us": lat["max_us"],
+                "passivity_margin": v.margin if math.isfinite(v.margin) else float("nan"),
+                "passivity": v.reason, "combined_condition_violated": self.combined_violation,
+                **self.counts}
+        return status(self, level, msg, vals)
+
+    def _publish_diagnostics(self) -> None:
+        self.pub_diag.publish(diagnostics_msg(self, [self.diagnostics()]))
+
+    def close(self) -> None:
+        """Print the final counters (before the node is destroyed)."""
+        print_summary(self, {**self.compute_time.percentiles_named("compute"), **self.counts})
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return main_for(TorqueControllerNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,1 @@
+"""Layer 4: tools around the node graph (scenario driver, ...)."""

@@ -1,0 +1,108 @@
+"""``scenario_driver``: plays a scenario YAML into a running graph.
+
+It publishes the scenario's q_d steps (topic ``q_d``, to the impedance node) and
+external-torque pulses (topic ``tau_ext``, to the simulated plant) as timed
+set-points, reliable and transient-local, so nothing of the schedule is lost and
+every node applies each event on the cycle whose stamp reaches it.  With
+``offset: auto`` the schedule starts ``lead`` seconds after the plant time at which
+the driver first sees the loop closed (states and commands flowing); it exits
+after the scenario's duration has passed in plant time.
+
+    svea-scenario --scenario main            (any node graph on this ROS domain)
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any, Sequence
+
+import rclpy
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from svea_msgs_py import qos, topics
+from svea_msgs_py.convert import TimedSetpoint, stamp_to_ns
+
+from ..core.config import resolve_config
+from ..core.scenario import Scenario, load_scenario
+from ..nodes.common import declare, spin_nodes
+
+
+class ScenarioDriver(Node):
+    """Publishes a scenario's set-points shifted to the plant's time base."""
+
+    def __init__(self, scenario: Scenario | None = None, **kwargs: Any) -> None:
+        kwargs.setdefault("namespace", topics.NAMESPACE)
+        super().__init__(topics.SCENARIO_DRIVER, **kwargs)
+        f = declare(self, "scenario_file", "main", "scenario YAML (path or name under config/scenarios)",
+                    read_only=True)
+        declare(self, "joints", 1, "number of joints", lo=1, hi=64, integer=True, read_only=True)
+        declare(self, "offset", -1.0, "plant time [s] at which the scenario starts (< 0: auto, after the loop "
+                "closes)", read_only=True)
+        declare(self, "lead", 0.5, "auto offset: seconds between seeing the loop closed and the start", lo=0.0,
+                read_only=True)
+        n = int(self.get_parameter("joints").value)
+        self.scenario = scenario or load_scenario(resolve_config(f, "scenarios"), n)
+        self.n = self.scenario.q0.size
+        self.names = topics.joint_names(self.n)
+        off = float(self.get_parameter("offset").value)
+        self.t0_ns: int | None = None if off < 0 else int(round(off * 1e9))
+        self.lead_ns = int(round(float(self.get_parameter("lead").value) * 1e9))
+        self.pub_qd = self.create_publisher(JointState, topics.Q_D, qos.SETPOINT)
+        self.pub_ext = self.create_publisher(JointState, topics.TAU_EXT, qos.SETPOINT)
+        q = qos.control(True)
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, q)
+        self.create_subscription(JointState, topics.MOTOR_TORQUE_CMD, self._on_cmd, q)
+        self.plant_ns = -1
+        self.saw_command = False
+        self.published = False
+        if self.t0_ns is not None:
+            self._publish_schedule()
+
+    @property
+    def end_ns(self) -> int | None:
+        return None if self.t0_ns is None else self.t0_ns + int(round(self.scenario.duration * 1e9))
+
+    @property
+    def done(self) -> bool:
+        return self.published and self.end_ns is not None and self.plant_ns >= self.end_ns
+
+    def _on_state(self, msg: JointState) -> None:
+        self.plant_ns = max(self.plant_ns, stamp_to_ns(msg.header.stamp))
+        if self.t0_ns is None and self.saw_command:
+            self.t0_ns = self.plant_ns + self.lead_ns
+            self._publish_schedule()
+
+    def _on_cmd(self, msg: JointState) -> None:
+        self.saw_command = True
+
+    def _publish_schedule(self) -> None:
+        t0 = self.t0_ns or 0
+        for ns, val in self.scenario.q_d_events():
+            self.pub_qd.publish(TimedSetpoint(t0 + ns, val).to_msg(self.names, "position"))
+        for ns, val in self.scenario.tau_ext_events():
+            self.pub_ext.publish(TimedSetpoint(t0 + ns, val).to_msg(self.names, "effort"))
+        self.published = True
+        self.get_logger().info(f"scenario '{self.scenario.name}' scheduled from plant time {t0 * 1e-9:.3f} s "
+                               f"for {self.scenario.duration:g} s")
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv if args is None else args)
+    if "--ros-args" not in argv:
+        p = argparse.ArgumentParser(prog="svea-scenario", description=__doc__.split("\n\n")[0])
+        p.add_argument("--scenario", default="main")
+        p.add_argument("--joints", type=int, default=1)
+        p.add_argument("--offset", type=float, default=-1.0)
+        p.add_argument("--lead", type=float, default=0.5)
+        a = p.parse_args(argv[1:])
+        argv = [argv[0], "--ros-args", "-p", f"scenario_file:={a.scenario}", "-p", f"joints:={a.joints}",
+                "-p", f"offset:={a.offset}", "-p", f"lead:={a.lead}"]
+    rclpy.init(args=argv)
+    node = ScenarioDriver()
+    return spin_nodes([node], "events", until=lambda: node.done)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

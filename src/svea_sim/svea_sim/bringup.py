@@ -1,0 +1,414 @@
+"""``svea-bringup``: start the simulated stack as real ROS 2 processes, play a
+scenario, stop everything cleanly and summarise the run.
+
+    svea-bringup --out runs/demo                    # realtime, separate processes
+    svea-bringup --mode lockstep --out runs/lock    # deterministic
+    svea-bringup --composed ...                     # the three nodes in one process
+
+The plant, torque and impedance nodes are started from a generated
+``--params-file`` (the configs of ``config/`` plus overrides), each in its own
+process (or together in one with ``--composed``), on loopback only
+(``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) in the caller's ``ROS_DOMAIN_ID``.
+In lockstep mode the plant and the impedance node read the scenario file
+themselves (deterministic); in realtime mode the scenario driver plays it.  An
+observer node in this process records the cyclic topics; at the end every child
+gets SIGINT and must exit with 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+import yaml
+
+from svea_control.core import ConfigError
+from svea_control.core.config import load_controller, load_system, resolve_config
+from svea_control.core.scenario import load_scenario, seconds_to_ns
+
+from svea_control.nodes.common import SUMMARY_TAG
+
+from .metrics import collision_verdict
+from .simulator import SimResult
+
+NODE_MODULES = {
+    "plant": "svea_sim.nodes.plant",
+    "torque_controller": "svea_control.nodes.torque_controller",
+    "impedance_controller": "svea_control.nodes.impedance_controller",
+}
+
+
+@dataclass
+class RunConfig:
+    """What to start and how."""
+
+    mode: str = "realtime"
+    rate_hz: float = 3000.0
+    system: str = "table2_svea"
+    controller: str = "sim_svea_tc_df"
+    scenario: str = "main"
+    duration: float | None = None
+    composed: bool = False
+    executor: str = "events"
+    out: Path = Path("runs/bringup")
+    params_files: list[str] = field(default_factory=list)
+    lead: float = 0.5
+    record: bool = True
+    namespace: str = "/svea"
+    timeout: float | None = None
+    extra: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+
+def node_parameters(cfg: RunConfig) -> dict[str, dict[str, Any]]:
+    """The generated params file content: one section per node FQN."""
+    sysp = str(resolve_config(cfg.system, "systems"))
+    ctlp = str(resolve_config(cfg.controller, "controllers"))
+    scnp = str(resolve_config(cfg.scenario, "scenarios"))
+    system = load_system(sysp)
+    ctl = load_controller(ctlp, system.actuator)
+    scen = load_scenario(scnp, system.n)
+    duration = cfg.duration if cfg.duration is not None else scen.duration
+    lock = cfg.mode == "lockstep"
+    common = {"system_file": sysp, "controller_file": ctlp, "executor": cfg.executor}
+    plant = {"system_file": sysp, "executor": cfg.executor, "mode": cfg.mode, "rate_hz": float(cfg.rate_hz),
+             "q0": scen.q0.tolist(), "duration": float(duration) if lock else 0.0,
+             "scenario_file": scnp if lock else "", "min_subscribers": 3}
+    sp = ctl.signal
+    if abs(sp.rate_hz - cfg.rate_hz) > 1e-9:
+        raise ConfigError("--rate", f"the controller file is tuned for {sp.rate_hz:g} Hz, the plant would run at "
+                                    f"{cfg.rate_hz:g} Hz: give a controller file for that rate")
+    torque = dict(common, tau_d_max_age=0 if lock else 1)
+    imp = dict(common, q_d=scen.q0.tolist(), scenario_file=scnp if lock else "")
+    ns = cfg.namespace.rstrip("/")
+    out = {f"{ns}/plant": plant, f"{ns}/torque_controller": torque, f"{ns}/impedance_controller": imp}
+    for node, extra in cfg.extra.items():
+        out[f"{ns}/{node}"].update(extra)
+    return {k: {"ros__parameters": v} for k, v in out.items()}
+
+
+def ros_env(base: dict[str, str] | None = None) -> dict[str, str]:
+    """Child environment: loopback-only discovery, unbuffered output."""
+    env = dict(os.environ if base is None else base)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.pop("ROS_STATIC_PEERS", None)
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+@dataclass
+class Child:
+    name: str
+    proc: subprocess.Popen
+    log: Path
+    cpu_s: float = math.nan
+
+
+def _cpu_seconds(pid: int) -> float:
+    """utime + stime of a live process [s] (children excluded)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return math.nan
+
+
+def start_children(cfg: RunConfig, params_file: Path, env: dict[str, str]) -> list[Child]:
+    """Start the node processes (torque and impedance first; the plant waits for them anyway)."""
+    extra: list[str] = []
+    for f in cfg.params_files:
+        extra += ["--params-file", str(f)]
+    groups = ([("stack", "svea_sim.nodes.composed")] if cfg.composed else
+              [(n, NODE_MODULES[n]) for n in ("torque_controller", "impedance_controller", "plant")])
+    children = []
+    for name, module in groups:
+        log = cfg.out / f"{name}.log"
+        fh = open(log, "w")
+        cmd = [sys.executable, "-m", module, "--ros-args", "--params-file", str(params_file), *extra]
+        children.append(Child(name, subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env), log))
+    return children
+
+
+def stop_children(children: Sequence[Child], timeout: float = 20.0) -> dict[str, int | None]:
+    """SIGINT every child (by PID), wait, SIGKILL what does not exit; return the exit codes."""
+    for c in children:
+        c.cpu_s = _cpu_seconds(c.proc.pid)
+        if c.proc.poll() is None:
+            c.proc.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + timeout
+    codes: dict[str, int | None] = {}
+    for c in children:
+        try:
+            codes[c.name] = c.proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            c.proc.kill()
+            c.proc.wait()
+            codes[c.name] = None
+    return codes
+
+
+def node_summaries(children: Sequence[Child]) -> dict[str, Any]:
+    """The JSON summary line each node prints when it shuts down."""
+    out: dict[str, Any] = {}
+    for c in children:
+        try:
+            for line in c.log.read_text().splitlines():
+                if line.startswith(SUMMARY_TAG):
+                    d = json.loads(line[len(SUMMARY_TAG):])
+                    out[d.pop("node")] = d
+        except (OSError, json.JSONDecodeError):
+            pass
+    return out
+
+
+class Recording:
+    """Arrays indexed by cycle, filled by the observer's callbacks."""
+
+    FIELDS = ("q", "qdot", "tau_j", "theta", "thetadot", "tau_m", "tau_d", "q_d")
+
+    def __init__(self, cycles: int, n: int) -> None:
+        self.a = {f: np.full((cycles, n), np.nan) for f in self.FIELDS}
+        self.cycles = cycles
+
+    def put(self, k: int, **vals: np.ndarray) -> None:
+        if 0 <= k < self.cycles:
+            for f, v in vals.items():
+                self.a[f][k] = v
+
+
+def make_observer(cfg: RunConfig, n: int, cycles: int, t0_ns: list[int | None]):
+    """A node recording states, commands and tau_d (import of rclpy kept local)."""
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+
+    from svea_msgs_py import qos, topics
+    from svea_msgs_py.convert import stamp_to_ns
+
+    class Observer(Node):
+        def __init__(self) -> None:
+            super().__init__("bringup_observer", namespace=cfg.namespace)
+            self.rec = Recording(cycles, n)
+            self.last_ns = -1
+            self.commands = 0
+            q = qos.RECORD
+            self.create_subscription(JointState, topics.JOINT_STATES, self._link, q)
+            self.create_subscription(JointState, topics.MOTOR_TORQUE_CMD, self._cmd, q)
+            if cfg.record:
+                self.create_subscription(JointState, topics.MOTOR_STATES, self._motor, q)
+                self.create_subscription(JointState, topics.TAU_D, self._tau_d, q)
+
+        def _k(self, msg: JointState) -> int:
+            base = t0_ns[0] or 0
+            return int(round((stamp_to_ns(msg.header.stamp) - base) * cfg.rate_hz * 1e-9))
+
+        def _link(self, msg: JointState) -> None:
+            self.last_ns = max(self.last_ns, stamp_to_ns(msg.header.stamp))
+            if cfg.record and t0_ns[0] is not None:
+                self.rec.put(self._k(msg), q=msg.position, qdot=msg.velocity, tau_j=msg.effort)
+
+        def _motor(self, msg: JointState) -> None:
+            if t0_ns[0] is not None:
+                self.rec.put(self._k(msg), theta=msg.position, thetadot=msg.velocity, tau_m=msg.effort)
+
+        def _tau_d(self, msg: JointState) -> None:
+            if t0_ns[0] is not None:
+                self.rec.put(self._k(msg), tau_d=msg.effort, q_d=msg.position)
+
+        def _cmd(self, msg: JointState) -> None:
+            self.commands += 1
+
+    return Observer()
+
+
+def to_result(rec: Recording, rate_hz: float, scenario, tau_m_max: np.ndarray) -> SimResult:
+    """The recording as a SimResult (so the offline metrics and plots apply)."""
+    a = rec.a
+    valid = ~np.isnan(a["q"][:, 0])
+    last = int(np.flatnonzero(valid)[-1]) + 1 if valid.any() else 0
+    k = np.arange(last)
+    t = k / rate_hz
+    cut = {f: v[:last].copy() for f, v in a.items()}
+    for f, v in cut.items():  # fill the rare gaps (a lost sample) with the previous value
+        for j in range(v.shape[1]):
+            col = v[:, j]
+            bad = np.isnan(col)
+            if bad.any() and (~bad).any():
+                idx = np.where(~bad, np.arange(col.size), 0)
+                np.maximum.accumulate(idx, out=idx)
+                col[:] = col[idx]
+    qddot = np.gradient(cut["qdot"], 1.0 / rate_hz, axis=0) if last > 1 else np.zeros_like(cut["qdot"])
+    tau_ext = np.array([scenario.tau_ext(ti) for ti in t]) if last else np.zeros((0, rec.a["q"].shape[1]))
+    sat = np.abs(cut["tau_m"]) >= tau_m_max[None, :] * (1.0 - 1e-9)
+    return SimResult(t, cut["q"], cut["qdot"], qddot, qddot, cut["theta"], cut["tau_j"], cut["tau_d"], cut["tau_m"],
+                     cut["q_d"], tau_ext, sat, meta={"mode": "ros", "tau_m_max": tau_m_max.tolist(),
+                                                     "last_step_time": scenario.last_step_time})
+
+
+def run(cfg: RunConfig, log=print) -> dict[str, Any]:
+    """Start, play, stop, summarise.  Returns the summary (also written to out/summary.json)."""
+    import rclpy
+
+    from svea_control.nodes.common import make_executor
+    from svea_control.tools.scenario_driver import ScenarioDriver
+
+    cfg.out.mkdir(parents=True, exist_ok=True)
+    params = node_parameters(cfg)
+    params_file = cfg.out / "params.yaml"
+    params_file.write_text(yaml.safe_dump(params, sort_keys=False))
+    system = load_system(resolve_config(cfg.system, "systems"))
+    scen = load_scenario(resolve_config(cfg.scenario, "scenarios"), system.n)
+    if cfg.duration is not None:
+        scen = scen.with_duration(cfg.duration)
+    cycles = int(round(scen.duration * cfg.rate_hz))
+    env = ros_env()
+    lock = cfg.mode == "lockstep"
+    t0_ns: list[int | None] = [0 if lock else None]
+
+    rclpy.init(args=["svea_bringup"])
+    observer = make_observer(cfg, system.n, cycles, t0_ns)
+    nodes = [observer]
+    driver = None
+    if not lock:
+        driver = ScenarioDriver(scen, namespace=cfg.namespace,
+                                parameter_overrides=[_param("lead", cfg.lead), _param("joints", system.n)])
+        nodes.append(driver)
+    ex = make_executor("events")
+    for nd in nodes:
+        ex.add_node(nd)
+    stop = threading.Event()
+
+    def spin() -> None:
+        from rclpy.task import Future
+        never = Future()
+        while not stop.is_set() and rclpy.ok():
+            ex.spin_until_future_complete(never, timeout_sec=0.05)
+
+    th = threading.Thread(target=spin, daemon=True)
+    th.start()
+    wall0 = time.monotonic()
+    children = start_children(cfg, params_file, env)
+    log(f"started {', '.join(f'{c.name} (pid {c.proc.pid})' for c in children)}; {cfg.mode} at {cfg.rate_hz:g} Hz")
+    timeout = cfg.timeout if cfg.timeout is not None else 120.0 + (60.0 if lock else 3.0) * scen.duration
+    end_ns = None
+    ok_end = False
+    try:
+        while time.monotonic() - wall0 < timeout:
+            if any(c.proc.poll() is not None for c in children):
+                break
+            if driver is not None and driver.t0_ns is not None:
+                t0_ns[0] = driver.t0_ns
+                end_ns = driver.end_ns
+            elif lock:
+                end_ns = seconds_to_ns(scen.duration)
+            if end_ns is not None and observer.last_ns >= end_ns - 1.5e9 / cfg.rate_hz:
+                ok_end = True
+                break
+            time.sleep(0.05)
+        time.sleep(0.2)
+    finally:
+        wall = time.monotonic() - wall0
+        codes = stop_children(children)
+        stop.set()
+        th.join(timeout=2.0)
+        for nd in nodes:
+            nd.destroy_node()
+        ex.shutdown(timeout_sec=1.0)
+        rclpy.try_shutdown()
+    summaries = node_summaries(children)
+    res = to_result(observer.rec, cfg.rate_hz, scen, system.actuator.tau_m_max)
+    summary: dict[str, Any] = {
+        "mode": cfg.mode, "rate_hz": cfg.rate_hz, "composed": cfg.composed, "executor": cfg.executor,
+        "configs": {"system": cfg.system, "controller": cfg.controller, "scenario": cfg.scenario},
+        "completed": ok_end, "wall_time_s": wall, "exit_codes": codes,
+        "clean_shutdown": all(c == 0 for c in codes.values()),
+        "cpu_percent": {c.name: 100.0 * c.cpu_s / wall if wall > 0 else math.nan for c in children},
+        "nodes": summaries, "recorded_cycles": int(res.t.size),
+    }
+    if res.t.size and scen.last_step_time < scen.duration:
+        v = collision_verdict(res, scen.last_step_time)
+        summary.update(stable_after_collision=v.stable, saturation_fraction_after_collision=v.saturation_fraction,
+                       bounce_peaks=v.bounce_peaks[:10])
+    (cfg.out / "summary.json").write_text(json.dumps(_clean(summary), indent=2) + "\n")
+    if cfg.record and res.t.size:
+        np.savez_compressed(cfg.out / "recording.npz", t=res.t, q=res.q, qdot=res.qdot, theta=res.theta,
+                            tau_j=res.tau_j, tau_d=res.tau_d, tau_m=res.tau_m, q_d=res.q_d)
+        from .plots import plot_scenario
+        plot_scenario(res, cfg.out / "scenario.png", f"ROS graph, {cfg.mode} at {cfg.rate_hz:g} Hz "
+                      f"({'composed' if cfg.composed else 'separate processes'})")
+    return summary
+
+
+def _param(name: str, value: Any):
+    from rclpy.parameter import Parameter
+    return Parameter(name, value=value)
+
+
+def _clean(obj: Any) -> Any:
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return _clean(obj.item())
+    return obj
+
+
+def format_summary(s: dict[str, Any]) -> str:
+    """Human-readable lines of a run summary."""
+    p = s.get("nodes", {}).get("/svea/plant", {})
+    lines = [f"run: {s['mode']} at {s['rate_hz']:g} Hz, {'composed' if s['composed'] else 'separate processes'}, "
+             f"{'completed' if s['completed'] else 'NOT completed'} in {s['wall_time_s']:.1f} s wall"]
+    if p:
+        lines.append(f"loop: {p.get('cycles', 0)} cycles, state->command latency p50 {p.get('latency_p50_us', 0):.0f} us,"
+                     f" p99 {p.get('latency_p99_us', 0):.0f} us, max {p.get('latency_max_us', 0):.0f} us; "
+                     f"late {100 * p.get('late_fraction', 0):.2f} %, missing {100 * p.get('missing_fraction', 0):.2f} %,"
+                     f" watchdog trips {p.get('watchdog_trips', 0)}")
+    lines.append("cpu: " + ", ".join(f"{k} {v:.0f} %" for k, v in s["cpu_percent"].items() if v is not None))
+    if "stable_after_collision" in s:
+        lines.append(f"scenario: {'stable' if s['stable_after_collision'] else 'NOT stable'} after the collision, "
+                     f"saturated {100 * s['saturation_fraction_after_collision']:.1f} % after it")
+    lines.append("shutdown: " + ", ".join(f"{k} exit {v}" for k, v in s["exit_codes"].items()))
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="svea-bringup", description=__doc__.split("\n\n")[0])
+    p.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime")
+    p.add_argument("--rate", type=float, default=3000.0, help="plant rate [Hz]")
+    p.add_argument("--system", default="table2_svea")
+    p.add_argument("--controller", default="sim_svea_tc_df")
+    p.add_argument("--scenario", default="main")
+    p.add_argument("--duration", type=float, default=None)
+    p.add_argument("--composed", action="store_true", help="run the three nodes in one process, one executor")
+    p.add_argument("--executor", choices=("events", "single"), default="events")
+    p.add_argument("--params-file", action="append", default=[], help="extra ROS params file (repeatable)")
+    p.add_argument("--out", default="runs/bringup")
+    p.add_argument("--no-record", action="store_true", help="observe timing only (lighter)")
+    a = p.parse_args(argv)
+    cfg = RunConfig(mode=a.mode, rate_hz=a.rate, system=a.system, controller=a.controller, scenario=a.scenario,
+                    duration=a.duration, composed=a.composed, executor=a.executor, out=Path(a.out),
+                    params_files=a.params_file, record=not a.no_record)
+    try:
+        s = run(cfg)
+    except ConfigError as exc:
+        print(f"svea-bringup: error: {exc}", file=sys.stderr)
+        return 2
+    print(format_summary(s))
+    print(f"summary, params and plots in {cfg.out}/")
+    return 0 if s["completed"] and s["clean_shutdown"] else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,439 @@
+"""``plant``: the simulated FJR plant (3)-(5) as a node, a drop-in for the hardware.
+
+Each cycle it publishes ``joint_states`` (encoder q, exact qdot, tau_j) and
+``motor_states`` (encoder theta, exact thetadot, tau_m applied), stamped with the
+plant time of the cycle, round(k * 1e9 / rate_hz) ns, and applies the motor torque
+command that answers it.
+
+Modes (parameter ``mode``):
+
+* ``lockstep``: the plant advances one period only when the command answering
+  the current state has arrived, and publishes ``/clock``: deterministic,
+  bit-for-bit repeatable runs through the ROS graph.  If no command comes within
+  ``lockstep_timeout`` seconds (wall), the watchdog trips.
+* ``realtime``: fixed rate against the wall clock (sleep, then spin for the last
+  ``spin_margin_us``), applying the newest command.  Commands are counted as on
+  time (arrived before the next tick), late (arrived after it; used if still the
+  newest and at most ``max_command_age`` cycles old) or missing.
+
+Command rule: a command whose stamp is older than ``max_command_age`` cycles is
+refused (counted as stale); a malformed command (wrong length, NaN, |tau_m| above
+``tau_m_max``) is refused and counted.  Watchdog: no acceptable command for
+``watchdog_cycles`` cycles -> safe torque off (tau_m = 0), latched until the
+``~/enable`` service.  Before the first command ever arrives the plant holds
+still with tau_m = 0 (standby), which does not trip the watchdog.
+"""
+
+from __future__ import annotations
+
+import bisect
+import threading
+import time
+from typing import Any, Sequence
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from svea_control.core import ConfigError, make_gravity
+from svea_control.core.config import resolve_config, system_from_dict
+from svea_control.core.config import load_yaml
+from svea_control.core.signals import quantize
+from svea_control.nodes.common import declare, diagnostics_msg, main_for, print_summary, status
+from svea_control.timing import LatencyWindow
+from svea_msgs_py import qos, topics
+from svea_msgs_py.convert import LinkState, MessageError, MotorState, TimedSetpoint, TorqueCommand, ns_to_stamp
+
+from ..plant import FJRPlant, PlantParams
+from ..scenario import cycle_stamp_ns, load_scenario
+
+MODES = ("lockstep", "realtime")
+
+
+def _flatten(prefix: str, d: dict[str, Any], out: dict[str, Any]) -> None:
+    for k, v in d.items():
+        if isinstance(v, dict):
+            _flatten(f"{prefix}{k}.", v, out)
+        else:
+            out[f"{prefix}{k}"] = v
+
+
+def _nest(flat: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in flat.items():
+        cur = out
+        parts = k.split(".")
+        for p in parts[:-1]:
+            cur = cur.setdefault(p, {})
+        cur[parts[-1]] = v
+    return out
+
+
+def _as_param(v: Any) -> Any:
+    """A YAML value of the system file -> a ROS parameter value of the same shape
+    (numbers as doubles, lists as double arrays)."""
+    if isinstance(v, bool) or isinstance(v, str):
+        return v
+    if isinstance(v, (int, float)):
+        return float(v)
+    if isinstance(v, list):
+        return [float(x) for x in v]
+    return v
+
+
+class PlantNode(Node):
+    """The simulated plant (see module docstring)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        kwargs.setdefault("namespace", topics.NAMESPACE)
+        super().__init__(topics.PLANT, **kwargs)
+        declare(self, "executor", "events", "executor: events or single", read_only=True)
+        sys_file = declare(self, "system_file", "table2_svea", "system YAML (path or name under config/systems)",
+                           read_only=True)
+        raw = load_yaml(resolve_config(sys_file, "systems"))
+        n = int(raw.get("joints", 1))
+        flat: dict[str, Any] = {}
+        for sec in ("actuator", "plant", "gravity"):
+            _flatten(f"{sec}.", dict(raw.get(sec, {}) or {}), flat)
+        vals = {}
+        for k, v in flat.items():
+            vals[k] = declare(self, k, _as_param(v), f"{k} from {sys_file} (physical plant, read-only)",
+                              read_only=True)
+        system = system_from_dict({"joints": n, **_nest(vals)})
+        self.n, self.actuator = n, system.actuator
+        self.plant = FJRPlant(system.actuator, PlantParams.from_dict(system.plant, n), make_gravity(system.gravity))
+        declare(self, "mode", "lockstep", "lockstep or realtime", read_only=True)
+        declare(self, "rate_hz", 3000.0, "cycle rate [Hz]", lo=1.0, hi=20000.0, read_only=True)
+        declare(self, "substeps", 0, "RK4 sub-steps per cycle (0: from the plant's fastest time scale)",
+                lo=0, hi=1000, integer=True, read_only=True)
+        declare(self, "encoder_resolution", 0.0, "encoder quantisation of the published positions [rad]", lo=0.0,
+                read_only=True)
+        declare(self, "tau_j_resolution", 0.0, "quantisation of the published joint torque [Nm]", lo=0.0,
+                read_only=True)
+        declare(self, "q0", [0.0] * n, "initial link position [rad] (at rest)", read_only=True)
+        declare(self, "duration", 0.0, "stop advancing after this plant time [s] (0: run until stopped)", lo=0.0,
+                read_only=True)
+        declare(self, "scenario_file", "", "optional scenario YAML: its tau_ext schedule is applied by the plant",
+                read_only=True)
+        declare(self, "watchdog_cycles", 10, "cycles without an acceptable command before safe torque off",
+                lo=1, hi=100000, integer=True, read_only=True)
+        declare(self, "max_command_age", 2, "oldest command (in cycles) still applied", lo=0, hi=1000,
+                integer=True, read_only=True)
+        declare(self, "lockstep_timeout", 2.0, "lockstep: wall seconds to wait for a command before the "
+                "watchdog trips", lo=0.001, read_only=True)
+        declare(self, "spin_margin_us", 150.0, "realtime: busy-wait this long before each tick [us]", lo=0.0,
+                read_only=True)
+        declare(self, "min_subscribers", 0, "hold the first state until joint_states has this many readers",
+                lo=0, hi=100, integer=True, read_only=True)
+        declare(self, "joint_names", topics.joint_names(n), "joint names", read_only=True)
+        declare(self, "qos_reliable", True, "reliable (true) or best-effort cyclic topics", read_only=True)
+        g = {k: self.get_parameter(k).value for k in (
+            "mode", "rate_hz", "substeps", "encoder_resolution", "tau_j_resolution", "q0", "duration",
+            "scenario_file", "watchdog_cycles", "max_command_age", "lockstep_timeout", "spin_margin_us",
+            "joint_names", "qos_reliable", "min_subscribers")}
+        if g["mode"] not in MODES:
+            raise ConfigError("mode", f"expected one of {', '.join(MODES)}, got {g['mode']!r}")
+        if len(g["q0"]) != n:
+            raise ConfigError("q0", f"expected {n} values, got {len(g['q0'])}")
+        self.mode = g["mode"]
+        self.rate_hz = float(g["rate_hz"])
+        self.T = 1.0 / self.rate_hz
+        self.substeps = int(g["substeps"]) or self.plant.substeps_for(self.T)
+        self.enc_res, self.tj_res = float(g["encoder_resolution"]), float(g["tau_j_resolution"])
+        self.duration_ns = int(round(float(g["duration"]) * 1e9))
+        self.watchdog_cycles = int(g["watchdog_cycles"])
+        self.max_age = int(g["max_command_age"])
+        self.lockstep_timeout = float(g["lockstep_timeout"])
+        self.spin_margin = float(g["spin_margin_us"]) * 1e-6
+        self.names = list(g["joint_names"])
+        self._tau_ext_events: list[tuple[int, int, np.ndarray]] = []
+        self._arrivals = 0
+        self.tau_ext = np.zeros(n)
+        if g["scenario_file"]:
+            scen = load_scenario(resolve_config(g["scenario_file"], "scenarios"), n)
+            for ns, val in scen.tau_ext_events():
+                self._add_tau_ext(ns, val)
+
+        self.x = self.plant.rest_state(np.asarray(g["q0"], dtype=float))
+        self.k = 0
+        self.tau_m = np.zeros(n)
+        self.sto = False          # safe torque off latched by the watchdog or ~/disable
+        self.standby = True       # no command received yet
+        self.finished = False
+        self._lock = threading.Lock()
+        self._cmd: TorqueCommand | None = None     # newest accepted command
+        self._pub_time: dict[int, float] = {}      # stamp -> monotonic publish time
+        self._answered: set[int] = set()
+        self._last_good_k = 0
+        self._k_first = 0
+        self.latency = LatencyWindow(20000)
+        self.counts = {"cycles": 0, "answers": 0, "on_time": 0, "not_on_time": 0, "stale": 0, "rejected": 0,
+                       "watchdog_trips": 0, "overruns": 0}
+
+        q = qos.control(bool(g["qos_reliable"]))
+        qp = qos.control_pub(bool(g["qos_reliable"]))
+        self.pub_link = self.create_publisher(JointState, topics.JOINT_STATES, qp)
+        self.pub_motor = self.create_publisher(JointState, topics.MOTOR_STATES, qp)
+        self.pub_clock = self.create_publisher(Clock, topics.CLOCK, 10) if self.mode == "lockstep" else None
+        self.create_subscription(JointState, topics.MOTOR_TORQUE_CMD, self._on_cmd, q)
+        self.create_subscription(JointState, topics.TAU_EXT, self._on_tau_ext, qos.SETPOINT)
+        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
+        self.create_service(Trigger, topics.ENABLE, self._srv_enable)
+        self.create_service(Trigger, topics.DISABLE, self._srv_disable)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.min_subscribers = int(g["min_subscribers"])
+        self._started = False
+        if self.mode == "lockstep":
+            self._wait_start = time.monotonic()
+            self.create_timer(0.05, self._lockstep_watchdog)
+            self._lockstep_watchdog()
+        else:
+            self._thread = threading.Thread(target=self._realtime_loop, name="plant-rt", daemon=True)
+            self._thread.start()
+        self.get_logger().info(f"plant ready: {self.mode} at {self.rate_hz:g} Hz, {self.substeps} RK4 sub-steps")
+
+    # -- inputs ---------------------------------------------------------------------------------
+    def _add_tau_ext(self, ns: int, value: np.ndarray) -> None:
+        self._arrivals += 1
+        bisect.insort(self._tau_ext_events, (ns, self._arrivals, np.asarray(value, dtype=float)))
+
+    def _on_tau_ext(self, msg: JointState) -> None:
+        try:
+            sp = TimedSetpoint.from_msg(msg, self.n, "effort", limit=1e6)
+        except MessageError as exc:
+            self.counts["rejected"] += 1
+            self.get_logger().warning(f"tau_ext refused: {exc}", throttle_duration_sec=1.0)
+            return
+        with self._lock:
+            self._add_tau_ext(sp.stamp_ns, sp.value)
+
+    def _on_cmd(self, msg: JointState) -> None:
+        now = time.monotonic()
+        try:
+            cmd = TorqueCommand.from_msg(msg, self.n)
+            if np.any(np.abs(cmd.tau_m) > self.actuator.tau_m_max):
+                raise MessageError(f"effort: |tau_m| above tau_m_max {self.actuator.tau_m_max.tolist()}: "
+                                   f"{cmd.tau_m.tolist()}")
+        except MessageError as exc:
+            self.counts["rejected"] += 1
+            self.get_logger().warning(f"motor_torque_cmd refused: {exc}", throttle_duration_sec=1.0)
+            return
+        with self._lock:
+            t_pub = self._pub_time.get(cmd.stamp_ns)
+            if t_pub is not None and cmd.stamp_ns not in self._answered:
+                self._answered.add(cmd.stamp_ns)
+                self.counts["answers"] += 1
+                self.latency.add(now - t_pub)
+            if self._cmd is None or cmd.stamp_ns > self._cmd.stamp_ns:
+                self._cmd = cmd
+            if self.standby:
+                self.standby = False
+                self._k_first = self.k
+        if self.mode == "lockstep":
+            self._lockstep_step(cmd)
+
+    # -- the cycle ---------------------------------------------------------------------------------
+    def stamp(self, k: int | None = None) -> int:
+        return cycle_stamp_ns(self.k if k is None else k, self.rate_hz)
+
+    def _publish_state(self) -> None:
+        x, ns = self.x, self.stamp()
+        tj = self.plant.tau_j(x)
+        link = LinkState(ns, quantize(x[0], self.enc_res), x[1].copy(), quantize(tj, self.tj_res))
+        motor = MotorState(ns, quantize(x[2], self.enc_res), x[3].copy(), self.tau_m.copy())
+        with self._lock:
+            self._pub_time[ns] = time.monotonic()
+            if len(self._pub_time) > 4 * (self.max_age + 2) + 64:
+                for old in sorted(self._pub_time)[: len(self._pub_time) // 2]:
+                    self._pub_time.pop(old, None)
+                    self._answered.discard(old)
+        if self.pub_clock is not None:
+            c = Clock()
+            c.clock = ns_to_stamp(ns)
+            self.pub_clock.publish(c)
+        self.pub_motor.publish(motor.to_msg(self.names))
+        self.pub_link.publish(link.to_msg(self.names))
+
+    def _tau_ext_at(self, ns: int) -> np.ndarray:
+        with self._lock:
+            while self._tau_ext_events and self._tau_ext_events[0][0] <= ns:
+                self.tau_ext = self._tau_ext_events.pop(0)[2]
+        return self.tau_ext
+
+    def _advance(self, tau_m: np.ndarray) -> None:
+        """Apply tau_m (saturated as the motor would) over one period and move to k+1."""
+        self.tau_m = np.clip(tau_m, -self.actuator.tau_m_max, self.actuator.tau_m_max)
+        tau_ext = self._tau_ext_at(self.stamp())
+        h = self.T / self.substeps
+        x = self.x
+        for _ in range(self.substeps):
+            x = self.plant.rk4(x, self.tau_m, tau_ext, h)
+        self.x = x
+        self.k += 1
+        self.counts["cycles"] += 1
+        if self.duration_ns and self.stamp() >= self.duration_ns:
+            self.finished = True
+
+    def _select_command(self) -> np.ndarray:
+        """Realtime rule: the newest command not older than max_command_age cycles."""
+        prev = self.stamp(self.k - 1) if self.k > 0 else None
+        with self._lock:
+            cmd = self._cmd
+            answered_prev = prev is not None and prev in self._answered
+        if cmd is None or self.standby:
+            return np.zeros(self.n)
+        age = self.k - int(round(cmd.stamp_ns * self.rate_hz * 1e-9)) - 1
+        if prev is not None:
+            self.counts["on_time" if answered_prev and cmd.stamp_ns == prev else "not_on_time"] += 1
+        if age > self.max_age:
+            self.counts["stale"] += 1
+            return None  # type: ignore[return-value]
+        self._last_good_k = self.k
+        return cmd.tau_m
+
+    def _watchdog(self, have_command: bool) -> None:
+        if self.standby or self.sto:
+            return
+        if not have_command and self.k - self._last_good_k >= self.watchdog_cycles:
+            self.sto = True
+            self.counts["watchdog_trips"] += 1
+            self.get_logger().error(f"watchdog: no acceptable command for {self.watchdog_cycles} cycles: "
+                                    "safe torque off (call ~/enable to resume)")
+
+    def _realtime_loop(self) -> None:
+        try:
+            self._realtime_cycles()
+        except Exception as exc:  # noqa: BLE001 - the context goes away under us at shutdown
+            if not self._stop.is_set() and rclpy.ok():
+                self.get_logger().error(f"real-time loop stopped: {exc!r}")
+                raise
+
+    def _realtime_cycles(self) -> None:
+        while self.pub_link.get_subscription_count() < self.min_subscribers and not self._stop.is_set():
+            time.sleep(0.01)
+        t_next = time.monotonic()
+        self._publish_state()
+        while not self._stop.is_set() and not self.finished:
+            t_next += self.T
+            rem = t_next - time.monotonic()
+            if rem > self.spin_margin:
+                time.sleep(rem - self.spin_margin)
+            while time.monotonic() < t_next:
+                pass
+            if time.monotonic() - t_next > self.T:
+                self.counts["overruns"] += 1
+                t_next = time.monotonic()
+            tau = self._select_command()
+            ok = tau is not None
+            self._watchdog(ok)
+            if self.sto or not ok:
+                tau = np.zeros(self.n) if self.sto or not ok else tau
+            self._advance(tau)
+            self._publish_state()
+        self.get_logger().info(f"plant finished at t = {self.stamp() * 1e-9:.3f} s")
+
+    # lockstep --------------------------------------------------------------------------------------
+    def _lockstep_step(self, cmd: TorqueCommand) -> None:
+        if cmd.stamp_ns != self.stamp() or self.finished:
+            return
+        tau = np.zeros(self.n) if self.sto else cmd.tau_m
+        self.counts["on_time"] += 1
+        self._last_good_k = self.k
+        self._advance(tau)
+        self._wait_start = time.monotonic()
+        if not self.finished:
+            self._publish_state()
+
+    def _lockstep_watchdog(self) -> None:
+        """Timer: a dead controller trips the watchdog; the plant then coasts at the
+        nominal rate with tau_m = 0 (safe torque off) so that the joint comes to rest."""
+        if self.finished:
+            return
+        if not self._started:
+            if self.pub_link.get_subscription_count() < self.min_subscribers:
+                return
+            self._started = True
+            self._wait_start = time.monotonic()
+            self._publish_state()
+            return
+        if not self.sto and time.monotonic() - self._wait_start > 0.05:
+            self._publish_state()  # the state may have gone out before every peer was matched
+        if self.standby:
+            return
+        if not self.sto and time.monotonic() - self._wait_start > self.lockstep_timeout:
+            self.sto = True
+            self.counts["watchdog_trips"] += 1
+            self.get_logger().error("watchdog: no command in lockstep_timeout: safe torque off")
+        if self.sto:
+            steps = max(1, int(round(0.05 * self.rate_hz)))
+            for _ in range(steps):
+                self._advance(np.zeros(self.n))
+                if self.finished:
+                    break
+            self._publish_state()
+
+    # -- services / diagnostics ------------------------------------------------------------------------
+    def _srv_enable(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        self.sto = False
+        self._last_good_k = self.k
+        self._wait_start = time.monotonic()
+        res.success, res.message = True, "safe torque off cleared"
+        return res
+
+    def _srv_disable(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        self.sto = True
+        res.success, res.message = True, "safe torque off"
+        return res
+
+    def diagnostics(self) -> DiagnosticStatus:
+        level, msg = DiagnosticStatus.OK, "running"
+        if self.sto:
+            level, msg = DiagnosticStatus.ERROR, "safe torque off"
+        elif self.standby:
+            msg = "standby: waiting for the first command"
+        elif self.finished:
+            msg = "finished"
+        vals = {"mode": self.mode, "t": self.stamp() * 1e-9, "rate_hz": self.rate_hz, "safe_torque_off": self.sto,
+                **self.latency.percentiles_named("latency"), **self.timing_counts()}
+        return status(self, level, msg, vals)
+
+    def timing_counts(self) -> dict[str, Any]:
+        """Counters plus derived late / missing numbers.
+
+        A cycle's command is *on time* if it arrived before the next tick; *missing*
+        if it never arrived (published states minus answers, less the one in
+        flight); *late* otherwise.
+        """
+        c = dict(self.counts)
+        published = (self.k - self._k_first + 1) if not self.standby else 0
+        missing = max(0, published - c["answers"] - 1)
+        late = max(0, c["not_on_time"] - missing)
+        decided = c["on_time"] + c["not_on_time"]
+        c.update(missing=missing, late=late, late_fraction=late / decided if decided else 0.0,
+                 missing_fraction=missing / decided if decided else 0.0)
+        return c
+
+    def _publish_diagnostics(self) -> None:
+        self.pub_diag.publish(diagnostics_msg(self, [self.diagnostics()]))
+
+    def close(self) -> None:
+        """Stop the real-time thread and print the final counters (before the node is destroyed)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+        print_summary(self, {"t": self.stamp() * 1e-9, "safe_torque_off": self.sto,
+                             **self.latency.percentiles_named("latency"), **self.timing_counts()})
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return main_for(PlantNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
