@@ -15,25 +15,21 @@ Both verdicts come from ``svea_sim.metrics.growth_rate`` on |qdot| sampled every
 1 ms on the same time grid (0, 1 ms, ..., duration - 1 ms), so for every timed cell
 the stable/unstable verdicts and the growth rates are compared directly.
 
-Baseline tolerances.  The default is RK45 with rtol = 1e-12, atol = 1e-15, not the
-textbook 1e-6 / 1e-9: ``growth_rate`` fits the |qdot| envelope down to 1e-12 of its
-peak, so a decaying cell must be resolved over ~12 decades.  At 1e-6 / 1e-9 the
-decay hits the solver's error floor (q sits at ~0.1 rad, so rtol*|q| ~ 1e-7 rad),
-the fit sees a flat noise envelope, and 10 of the 60 verdicts flip (growth rates of
--6 ... -9 1/s come out as ~ +0.01); 1e-9 / 1e-12 and 1e-11 / 1e-14 still leave
-wrong or fragile fits on the strongly damped cells.  At 1e-12 / 1e-15 the growth
-rates agree with the vectorised run to ~1e-2 1/s.  Other tolerances/methods can be
-given (``--rtol/--atol/--method``); the verdict check then tells whether they are
-good enough.  (A higher-order solver is a stronger baseline: DOP853 at the same
-tolerances also matched the vectorised growth rates on 8 test cells and took ~6x
-less time than RK45 there; try ``--method DOP853``.)
+Baseline tolerances.  rtol = 1e-12, atol = 1e-15, not the textbook 1e-6 / 1e-9:
+``growth_rate`` fits the |qdot| envelope down to 1e-12 of its peak, so a decaying
+cell must be resolved over ~12 decades.  At 1e-6 / 1e-9 the decay hits the
+solver's error floor (q sits at ~0.1 rad, so rtol*|q| ~ 1e-7 rad), the fit sees a
+flat noise envelope, and 10 of the 60 verdicts flip (growth rates of -6 ... -9 1/s
+come out as ~ +0.01); 1e-9 / 1e-12 and 1e-11 / 1e-14 still leave wrong or fragile
+fits on the strongly damped cells.  At 1e-12 / 1e-15 the growth rates agree with
+the vectorised run to ~3e-3 1/s (DOP853) or ~1.5e-2 1/s (RK45).  The verdict check
+of every run tells whether other ``--rtol/--atol/--method`` are good enough.
 
-Baseline cost.  RK45 at these tolerances needed 975 s (~16 min) for all 60 cells
-on the 2-core reference machine, so by default an evenly spread subset
-(``--baseline-cells``, default 24: two cells of every (K_e, sigma) stratum, K_j
-rotating) is timed and the total is EXTRAPOLATED stratum by stratum -- cost is set
-by K_e (K_e = 1e4 cells are ~10x dearer) and sigma (strongly damped cells are cheap);
-``--baseline-cells all`` measures every cell.
+Baseline method.  The default is DOP853, the fastest scipy method at these
+tolerances (measured on all 60 cells: 189 s, against 975 s for RK45), so the
+ratio is against the strongest naive baseline.  ``--baseline-cells K`` times an
+evenly spread subset (two cells of every (K_e, sigma) stratum first) and
+EXTRAPOLATES stratum by stratum, for slow methods such as RK45.
 
 Goals (from the issue): full 60-cell grid in < 30 s, and >= 20x faster than the
 naive per-cell baseline.
@@ -212,10 +208,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=3, help="timed runs of the vectorised full grid")
     ap.add_argument("--duration", type=float, default=20.0, help="simulated seconds per cell")
     ap.add_argument("--dt", type=float, default=5e-4, help="RK4 step of the vectorised run")
-    ap.add_argument("--baseline-cells", default="24", metavar="K",
+    ap.add_argument("--baseline-cells", default="all", metavar="K",
                     help="time K evenly spread cells with solve_ivp and extrapolate the baseline "
                          "to the full grid (per (K_e, sigma) stratum); 'all' measures every cell")
-    ap.add_argument("--method", default="RK45", help="solve_ivp method of the baseline")
+    ap.add_argument("--method", default="DOP853", help="solve_ivp method of the baseline (DOP853: the "
+                    "fastest scipy method at these tolerances, so the strongest baseline)")
     ap.add_argument("--rtol", type=float, default=1e-12,
                     help="solve_ivp rtol (1e-6 flips 10/60 verdicts, see module docstring)")
     ap.add_argument("--atol", type=float, default=1e-15, help="solve_ivp atol")
