@@ -46,6 +46,28 @@ def joint_state(names: Sequence[str], stamp_ns: int, position: np.ndarray | None
     return msg
 
 
+class JointStateWriter:
+    """Fills one reusable JointState per publisher (publish() serialises at once,
+    so reusing the message is safe and saves the per-cycle allocations)."""
+
+    def __init__(self, names: Sequence[str]) -> None:
+        self.msg = JointState()
+        self.msg.name = list(names)
+
+    def fill(self, stamp_ns: int, position: np.ndarray | None = None, velocity: np.ndarray | None = None,
+             effort: np.ndarray | None = None) -> JointState:
+        m = self.msg
+        m.header.stamp.sec = int(stamp_ns // 1_000_000_000)
+        m.header.stamp.nanosec = int(stamp_ns % 1_000_000_000)
+        if position is not None:
+            m.position = _arr(position)
+        if velocity is not None:
+            m.velocity = _arr(velocity)
+        if effort is not None:
+            m.effort = _arr(effort)
+        return m
+
+
 def read_field(msg: JointState, field: str, n: int, *, limit: float | None = None) -> np.ndarray:
     """One array field, checked: exactly ``n`` finite values within +-``limit``."""
     raw = getattr(msg, field)

@@ -60,6 +60,7 @@ class RunConfig:
     scenario: str = "main"
     duration: float | None = None
     composed: bool = False
+    direct: bool = False
     executor: str = "events"
     out: Path = Path("runs/bringup")
     params_files: list[str] = field(default_factory=list)
@@ -83,13 +84,19 @@ def node_parameters(cfg: RunConfig) -> dict[str, dict[str, Any]]:
     common = {"system_file": sysp, "controller_file": ctlp, "executor": cfg.executor}
     plant = {"system_file": sysp, "executor": cfg.executor, "mode": cfg.mode, "rate_hz": float(cfg.rate_hz),
              "q0": scen.q0.tolist(), "duration": float(duration) if lock else 0.0,
-             "scenario_file": scnp if lock else "", "min_subscribers": 3}
+             "scenario_file": scnp if lock else "", "min_subscribers": 3 if cfg.record else 2}
     sp = ctl.signal
     if abs(sp.rate_hz - cfg.rate_hz) > 1e-9:
         raise ConfigError("--rate", f"the controller file is tuned for {sp.rate_hz:g} Hz, the plant would run at "
                                     f"{cfg.rate_hz:g} Hz: give a controller file for that rate")
-    torque = dict(common, tau_d_max_age=0 if lock else 1)
+    torque = dict(common, tau_d_max_age=0 if lock else 5)
     imp = dict(common, q_d=scen.q0.tolist(), scenario_file=scnp if lock else "")
+    if cfg.direct:
+        if not cfg.composed:
+            raise ConfigError("--direct", "the in-process data path needs the nodes composed (--composed)")
+        for d in (plant, torque, imp):
+            d["trigger"] = "direct"
+        plant["min_subscribers"] = 1
     ns = cfg.namespace.rstrip("/")
     out = {f"{ns}/plant": plant, f"{ns}/torque_controller": torque, f"{ns}/impedance_controller": imp}
     for node, extra in cfg.extra.items():
@@ -180,6 +187,10 @@ class Recording:
         self.a = {f: np.full((cycles, n), np.nan) for f in self.FIELDS}
         self.cycles = cycles
 
+    def gaps(self, upto: int) -> dict[str, int]:
+        """Cycles below ``upto`` with no sample, per recorded signal."""
+        return {f: int(np.isnan(v[:upto, 0]).sum()) for f, v in self.a.items()}
+
     def put(self, k: int, **vals: np.ndarray) -> None:
         if 0 <= k < self.cycles:
             for f, v in vals.items():
@@ -188,6 +199,7 @@ class Recording:
 
 def make_observer(cfg: RunConfig, n: int, cycles: int, t0_ns: list[int | None]):
     """A node recording states, commands and tau_d (import of rclpy kept local)."""
+    from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
@@ -199,13 +211,22 @@ def make_observer(cfg: RunConfig, n: int, cycles: int, t0_ns: list[int | None]):
             super().__init__("bringup_observer", namespace=cfg.namespace)
             self.rec = Recording(cycles, n)
             self.last_ns = -1
-            self.commands = 0
             q = qos.RECORD
-            self.create_subscription(JointState, topics.JOINT_STATES, self._link, q)
-            self.create_subscription(JointState, topics.MOTOR_TORQUE_CMD, self._cmd, q)
+            # plant time from /diagnostics (1 Hz) always; from every state only when recording,
+            # so that a timing run adds no cycle-rate subscriber of its own
+            self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._diag, qos.DIAGNOSTICS)
             if cfg.record:
-                self.create_subscription(JointState, topics.MOTOR_STATES, self._motor, q)
-                self.create_subscription(JointState, topics.TAU_D, self._tau_d, q)
+                # joint_states last, once the others are matched: the lockstep plant starts
+                # when joint_states has all its readers, and then nothing may be missed
+                self._motor_sub = self.create_subscription(JointState, topics.MOTOR_STATES, self._motor, q)
+                self._tau_d_sub = self.create_subscription(JointState, topics.TAU_D, self._tau_d, q)
+                self._link_sub = None
+                self._gate = self.create_timer(0.02, self._subscribe_link)
+
+        def _subscribe_link(self) -> None:
+            if self.count_publishers(topics.TAU_D) >= 1 and self.count_publishers(topics.MOTOR_STATES) >= 1:
+                self._link_sub = self.create_subscription(JointState, topics.JOINT_STATES, self._link, qos.RECORD)
+                self._gate.cancel()
 
         def _k(self, msg: JointState) -> int:
             base = t0_ns[0] or 0
@@ -224,8 +245,12 @@ def make_observer(cfg: RunConfig, n: int, cycles: int, t0_ns: list[int | None]):
             if t0_ns[0] is not None:
                 self.rec.put(self._k(msg), tau_d=msg.effort, q_d=msg.position)
 
-        def _cmd(self, msg: JointState) -> None:
-            self.commands += 1
+        def _diag(self, msg: DiagnosticArray) -> None:
+            for st in msg.status:
+                if st.name.endswith("/plant"):
+                    for kv in st.values:
+                        if kv.key == "t":
+                            self.last_ns = max(self.last_ns, int(float(kv.value) * 1e9))
 
     return Observer()
 
@@ -327,14 +352,16 @@ def run(cfg: RunConfig, log=print) -> dict[str, Any]:
     summaries = node_summaries(children)
     res = to_result(observer.rec, cfg.rate_hz, scen, system.actuator.tau_m_max)
     summary: dict[str, Any] = {
-        "mode": cfg.mode, "rate_hz": cfg.rate_hz, "composed": cfg.composed, "executor": cfg.executor,
+        "mode": cfg.mode, "rate_hz": cfg.rate_hz, "composed": cfg.composed, "direct": cfg.direct,
+        "executor": cfg.executor,
         "configs": {"system": cfg.system, "controller": cfg.controller, "scenario": cfg.scenario},
         "completed": ok_end, "wall_time_s": wall, "exit_codes": codes,
         "clean_shutdown": all(c == 0 for c in codes.values()),
         "cpu_percent": {c.name: 100.0 * c.cpu_s / wall if wall > 0 else math.nan for c in children},
         "nodes": summaries, "recorded_cycles": int(res.t.size),
     }
-    if res.t.size and scen.last_step_time < scen.duration:
+    summary["gaps"] = observer.rec.gaps(res.t.size)
+    if res.t.size and scen.duration - scen.last_step_time >= 0.5:
         v = collision_verdict(res, scen.last_step_time)
         summary.update(stable_after_collision=v.stable, saturation_fraction_after_collision=v.saturation_fraction,
                        bounce_peaks=v.bounce_peaks[:10])
@@ -368,7 +395,9 @@ def _clean(obj: Any) -> Any:
 def format_summary(s: dict[str, Any]) -> str:
     """Human-readable lines of a run summary."""
     p = s.get("nodes", {}).get("/svea/plant", {})
-    lines = [f"run: {s['mode']} at {s['rate_hz']:g} Hz, {'composed' if s['composed'] else 'separate processes'}, "
+    dep = ("composed, direct calls" if s.get("direct") else "composed, one executor") if s["composed"] else \
+        "separate processes"
+    lines = [f"run: {s['mode']} at {s['rate_hz']:g} Hz, {dep}, "
              f"{'completed' if s['completed'] else 'NOT completed'} in {s['wall_time_s']:.1f} s wall"]
     if p:
         lines.append(f"loop: {p.get('cycles', 0)} cycles, state->command latency p50 {p.get('latency_p50_us', 0):.0f} us,"
@@ -392,13 +421,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--scenario", default="main")
     p.add_argument("--duration", type=float, default=None)
     p.add_argument("--composed", action="store_true", help="run the three nodes in one process, one executor")
+    p.add_argument("--direct", action="store_true", help="with --composed: in-process cycle calls instead of DDS")
     p.add_argument("--executor", choices=("events", "single"), default="events")
     p.add_argument("--params-file", action="append", default=[], help="extra ROS params file (repeatable)")
     p.add_argument("--out", default="runs/bringup")
     p.add_argument("--no-record", action="store_true", help="observe timing only (lighter)")
     a = p.parse_args(argv)
     cfg = RunConfig(mode=a.mode, rate_hz=a.rate, system=a.system, controller=a.controller, scenario=a.scenario,
-                    duration=a.duration, composed=a.composed, executor=a.executor, out=Path(a.out),
+                    duration=a.duration, composed=a.composed or a.direct, direct=a.direct, executor=a.executor, out=Path(a.out),
                     params_files=a.params_file, record=not a.no_record)
     try:
         s = run(cfg)

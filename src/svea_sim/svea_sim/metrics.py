@@ -39,6 +39,8 @@ def growth_rate(t: np.ndarray, y: np.ndarray, window: float = 0.5, floor: float 
         y = y[:, None]
     tc, env = window_envelope(t, y, window)
     out = np.full(y.shape[1], math.nan)
+    if env.shape[0] == 0:
+        return out  # shorter than one window: no verdict
     for j in range(y.shape[1]):
         e = env[:, j]
         if not np.all(np.isfinite(e)):

@@ -56,9 +56,8 @@ class Environment:
         sgn = np.full(n, 1.0 if side == "upper" else -1.0)
         return cls(pos, k, d, sgn, bilateral)
 
-    @property
-    def _damped(self) -> bool:
-        return bool(np.any(self.damping > 0.0))
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_damped", bool(np.any(self.damping > 0.0)))  # evaluated once, not per call
 
     def torque(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """tau_env acting on the link."""
@@ -169,9 +168,10 @@ class FJRPlant:
                  (p.D_m + p.F_c / p.v_c) / a.B, p.D_l / p.M]
         return float(max(np.max(r) for r in rates))
 
-    def substeps_for(self, period: float, max_rate_step: float = 1.0) -> int:
+    def substeps_for(self, period: float, max_rate_step: float = 1.5) -> int:
         """RK4 sub-steps per control period so that h * fastest_rate <= ``max_rate_step``
-        (RK4 is stable up to ~2.8; 1.0 keeps it accurate)."""
+        (RK4 is stable up to ~2.8; at 1.5 the main-scenario verdicts and bounce heights
+        are those of 4 sub-steps to 0.1 mrad)."""
         return max(1, int(np.ceil(period * self.fastest_rate() / max_rate_step)))
 
     def rest_state(self, q0: np.ndarray) -> np.ndarray:

@@ -4,7 +4,9 @@ until SIGINT/SIGTERM with a clean exit code, diagnostics."""
 from __future__ import annotations
 
 import math
+import signal
 import sys
+import threading
 from typing import Any, Callable, Iterable, Sequence
 
 import rclpy
@@ -13,6 +15,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 EXECUTORS = ("events", "single")
@@ -93,6 +96,28 @@ def make_executor(kind: str = "events"):
     raise ValueError(f"executor must be one of {EXECUTORS}, got {kind!r}")
 
 
+_STOP = threading.Event()
+
+
+def _request_stop(signum: int, frame: Any) -> None:
+    _STOP.set()
+
+
+def init(args: Sequence[str] | None = None) -> None:
+    """rclpy.init without rclpy's own signal handlers: SIGINT/SIGTERM only set a
+    flag that :func:`spin_nodes` checks between executor slices, so a signal that
+    arrives while a message is being delivered cannot break the callback (rclpy's
+    handler would shut the context down under it) and the process exits 0."""
+    _STOP.clear()
+    rclpy.init(args=list(sys.argv if args is None else args), signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _request_stop)
+    signal.signal(signal.SIGTERM, _request_stop)
+
+
+def stop_requested() -> bool:
+    return _STOP.is_set()
+
+
 def spin_nodes(nodes: Sequence[Node], executor: str = "events",
                until: Callable[[], bool] | None = None) -> int:
     """Spin until SIGINT/SIGTERM (or ``until()``), destroy the nodes, return 0.
@@ -105,7 +130,7 @@ def spin_nodes(nodes: Sequence[Node], executor: str = "events",
         ex.add_node(n)
     never = Future()
     try:
-        while rclpy.ok() and not (until is not None and until()):
+        while rclpy.ok() and not _STOP.is_set() and not (until is not None and until()):
             ex.spin_until_future_complete(never, timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -122,7 +147,7 @@ def spin_nodes(nodes: Sequence[Node], executor: str = "events",
 
 def main_for(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """Console-script entry: init rclpy with the process arguments, run one node."""
-    rclpy.init(args=list(args) if args is not None else sys.argv)
+    init(args)
     try:
         node = node_factory()
     except Exception as exc:  # noqa: BLE001 - a bad parameter must end the process with its reason

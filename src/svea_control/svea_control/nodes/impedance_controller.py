@@ -25,7 +25,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from svea_msgs_py import qos, topics
-from svea_msgs_py.convert import DesiredTorque, LinkState, MessageError, TimedSetpoint
+from svea_msgs_py.convert import DesiredTorque, JointStateWriter, LinkState, MessageError, TimedSetpoint
 
 from ..core import ConfigError, ImpedanceController, ImpedanceGains, SignalChain, make_gravity
 from ..core.config import TORQUE_PARAM_KEYS, load_controller, resolve_config, torque_from_params, torque_to_params
@@ -35,7 +35,7 @@ from ..core.scenario import load_scenario
 from ..timing import LatencyWindow, RateMeter
 from .common import accept, declare, diagnostics_msg, main_for, print_summary, reject, status
 from .gains_sync import PeerGains
-from .torque_controller import declare_hardware
+from .torque_controller import RESTART_JUMP_NS, declare_hardware
 
 FILTER_KEYS = ("fc_qdot", "fc_qddot")
 TUNABLE = {"stiffness", "damping", "q_d", "allow_unsafe_gains", *FILTER_KEYS}
@@ -72,6 +72,8 @@ class ImpedanceControllerNode(Node):
                     lo=0.0, hi=0.5 * sp.rate_hz)
         declare(self, "allow_unsafe_gains", False, "apply gain changes that violate the passivity condition")
         declare(self, "peer", topics.TORQUE_CONTROLLER, "torque node whose gains the guard uses", read_only=True)
+        declare(self, "trigger", "topic", "topic: run on each joint_states message; direct: called in-process "
+                "by the plant/hardware node it is composed with", read_only=True)
         declare(self, "joint_names", topics.joint_names(n), "joint names", read_only=True)
         declare(self, "qos_reliable", True, "reliable (true) or best-effort cyclic topics", read_only=True)
 
@@ -82,9 +84,11 @@ class ImpedanceControllerNode(Node):
         self.chain = SignalChain(self.signal, n)
         self.q_d = np.asarray(v["q_d"], dtype=float)
         self.names = list(v["joint_names"])
+        self._writer = JointStateWriter(self.names)
         self._setpoints: list[tuple[int, int, np.ndarray]] = []  # (stamp, arrival order, value)
         self._arrivals = 0
-        self.counts = {"tau_d": 0, "rejected_state": 0, "rejected_q_d": 0, "setpoints": 0}
+        self.counts = {"tau_d": 0, "rejected_state": 0, "rejected_q_d": 0, "setpoints": 0, "stale_state": 0,
+                       "restarts": 0}
         scen_file = self.get_parameter("scenario_file").value
         if scen_file:
             scen = load_scenario(resolve_config(scen_file, "scenarios"), n)
@@ -110,7 +114,8 @@ class ImpedanceControllerNode(Node):
         q = qos.control(bool(v["qos_reliable"]))
         qp = qos.control_pub(bool(v["qos_reliable"]))
         self.pub = self.create_publisher(JointState, topics.TAU_D, qp)
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, q)
+        if v["trigger"] == "topic":
+            self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, q)
         self.create_subscription(JointState, topics.Q_D, self._on_q_d, qos.SETPOINT)
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
         self.create_service(Trigger, topics.ENABLE, self._srv_enable)
@@ -123,7 +128,7 @@ class ImpedanceControllerNode(Node):
     # -- parameters ----------------------------------------------------------------------------
     def _values(self, override: Sequence[Parameter] = ()) -> dict[str, Any]:
         names = ("stiffness", "damping", "q_d", "q_d_limit", "rate_hz", "encoder_resolution", "allow_unsafe_gains",
-                 "peer", "joint_names", "qos_reliable") + FILTER_KEYS
+                 "peer", "joint_names", "qos_reliable", "trigger") + FILTER_KEYS
         v = {k: self.get_parameter(k).value for k in names}
         v.update({p.name: p.value for p in override})
         return v
@@ -202,7 +207,20 @@ class ImpedanceControllerNode(Node):
         if st.stamp_ns <= self._last_stamp:
             if st.stamp_ns == self._last_stamp and self._last_msg is not None:
                 self.pub.publish(self._last_msg)  # a repeated state: our answer may have been lost
-            return
+                return
+            if self._last_stamp - st.stamp_ns < RESTART_JUMP_NS:
+                self.counts["stale_state"] += 1
+                return
+            self.get_logger().warning("state stamp went back: plant restarted, signal chain reset")
+            self.counts["restarts"] += 1
+            self._primed = False
+        self.cycle(st)
+
+    def cycle(self, st: LinkState) -> DesiredTorque:
+        """One cycle of (6) for a validated, new link state: publish and return tau_d.
+
+        Called by the ``joint_states`` callback, or directly by a plant/hardware node
+        composed in the same process (``trigger: direct``)."""
         self._last_stamp = st.stamp_ns
         t0 = time.perf_counter_ns()
         gains, signal = self._pending
@@ -225,11 +243,13 @@ class ImpedanceControllerNode(Node):
             tau_d_dot = law.tau_d_dot(est.q, est.qdot, est.qddot)
         else:
             tau_d, tau_d_dot = zero, zero
-        self._last_msg = DesiredTorque(st.stamp_ns, tau_d, tau_d_dot, q_d).to_msg(self.names)
+        out = DesiredTorque(st.stamp_ns, tau_d, tau_d_dot, q_d)
+        self._last_msg = self._writer.fill(st.stamp_ns, q_d, tau_d_dot, tau_d)
         self.pub.publish(self._last_msg)
         self.counts["tau_d"] += 1
         self.rate.tick()
         self.compute_time.add((time.perf_counter_ns() - t0) * 1e-9)
+        return out
 
     # -- services ---------------------------------------------------------------------------------
     def _srv_enable(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:

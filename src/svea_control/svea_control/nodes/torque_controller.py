@@ -27,7 +27,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from svea_msgs_py import qos, topics
-from svea_msgs_py.convert import DesiredTorque, LinkState, MessageError, MotorState, TorqueCommand
+from svea_msgs_py.convert import DesiredTorque, JointStateWriter, LinkState, MessageError, MotorState, TorqueCommand
 
 from ..core import ConfigError, ImpedanceGains, SignalChain, TorqueLoopInput, make_gravity, make_torque_controller
 from ..core.config import (load_controller, load_system, resolve_config, torque_from_params, torque_to_params)
@@ -38,6 +38,8 @@ from ..timing import LatencyWindow, RateMeter
 from .common import accept, declare, diagnostics_msg, main_for, print_summary, reject, status
 from .gains_sync import IMPEDANCE_PARAM_KEYS, PeerGains
 
+RESTART_JUMP_NS = 500_000_000
+"""A state stamp this far behind the last answered one means the plant restarted."""
 FILTER_KEYS = ("fc_qdot", "fc_qddot", "fc_thetadot", "fc_tau_j_dot")
 TUNABLE = set(("sigma", "L_d", "L_p", "L_i", "P_w", "I_w", "load_comp", "allow_unsafe_gains") + FILTER_KEYS)
 
@@ -115,6 +117,8 @@ class TorqueControllerNode(Node):
         declare(self, "peer", topics.IMPEDANCE_CONTROLLER, "impedance node whose K_p, K_d the guard uses",
                 read_only=True)
         declare(self, "start_enabled", True, "answer states with the control law from the start", read_only=True)
+        declare(self, "trigger", "topic", "topic: run when state and tau_d messages are in; direct: called "
+                "in-process by the plant/hardware node it is composed with", read_only=True)
         declare(self, "joint_names", topics.joint_names(n), "joint names", read_only=True)
         declare(self, "qos_reliable", True, "reliable (true) or best-effort cyclic topics", read_only=True)
 
@@ -125,6 +129,7 @@ class TorqueControllerNode(Node):
         self.ctrl = make_torque_controller(self.actuator, self.gains, make_gravity(self.system.gravity))
         self.needs_motor = self.gains.law in ("svea_tc_vs", "sea_tc_vs")
         self.names = list(vals["joint_names"])
+        self._writer = JointStateWriter(self.names)
         self.period_ns = 1e9 / self.signal.rate_hz
 
         peer_fqn = topics.fqn(vals["peer"], self.get_namespace())
@@ -147,7 +152,8 @@ class TorqueControllerNode(Node):
         self._last_cmd: JointState | None = None
         self._primed = False
         self.counts = {"commands": 0, "rejected_state": 0, "rejected_motor": 0, "rejected_tau_d": 0,
-                       "tau_d_too_old": 0, "skipped_states": 0, "nonfinite_output": 0}
+                       "tau_d_too_old": 0, "skipped_states": 0, "nonfinite_output": 0,
+                       "stale_state": 0, "restarts": 0}
         self.compute_time = LatencyWindow(5000)
         self.tau_d_age = LatencyWindow(5000)
         self.rate = RateMeter()
@@ -155,10 +161,11 @@ class TorqueControllerNode(Node):
         q = qos.control(bool(vals["qos_reliable"]))
         qp = qos.control_pub(bool(vals["qos_reliable"]))
         self.pub_cmd = self.create_publisher(JointState, topics.MOTOR_TORQUE_CMD, qp)
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, q)
-        if self.needs_motor:
-            self.create_subscription(JointState, topics.MOTOR_STATES, self._on_motor, q)
-        self.create_subscription(JointState, topics.TAU_D, self._on_tau_d, q)
+        if vals["trigger"] == "topic":
+            self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, q)
+            if self.needs_motor:
+                self.create_subscription(JointState, topics.MOTOR_STATES, self._on_motor, q)
+            self.create_subscription(JointState, topics.TAU_D, self._on_tau_d, q)
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
         self.create_service(Trigger, topics.ENABLE, self._srv_enable)
         self.create_service(Trigger, topics.DISABLE, self._srv_disable)
@@ -171,7 +178,7 @@ class TorqueControllerNode(Node):
     def _values(self, override: Sequence[Parameter] = ()) -> dict[str, Any]:
         names = ("law", "sigma", "L_d", "L_p", "L_i", "P_w", "I_w", "load_comp", "gravity_ff", "rate_hz",
                  "encoder_resolution", "tau_j_resolution", "allow_unsafe_gains", "tau_d_max_age", "peer",
-                 "start_enabled", "joint_names", "qos_reliable", "tau_d_limit") + FILTER_KEYS
+                 "start_enabled", "joint_names", "qos_reliable", "tau_d_limit", "trigger") + FILTER_KEYS
         v = {k: self.get_parameter(k).value for k in names}
         v.update({p.name: p.value for p in override})
         return v
@@ -233,11 +240,23 @@ class TorqueControllerNode(Node):
         if st.stamp_ns <= self._answered:
             if st.stamp_ns == self._answered and self._last_cmd is not None:
                 self.pub_cmd.publish(self._last_cmd)  # a repeated state: our answer may have been lost
-            return
+                return
+            if self._answered - st.stamp_ns < RESTART_JUMP_NS:
+                self.counts["stale_state"] += 1
+                return
+            self._restart(st.stamp_ns)
         if self.state is not None and self.state.stamp_ns != self._answered and st.stamp_ns > self.state.stamp_ns:
             self.counts["skipped_states"] += 1
         self.state = st
         self._try_compute()
+
+    def _restart(self, stamp_ns: int) -> None:
+        """The plant's time jumped back (it restarted): start over as at power-up."""
+        self.get_logger().warning(f"state stamp went back to {stamp_ns * 1e-9:.3f} s: plant restarted, "
+                                  "controller reset")
+        self.counts["restarts"] += 1
+        self._answered, self._primed, self.tau_d, self.motor = -1, False, None, None
+        self.ctrl.reset()
 
     def _on_motor(self, msg: JointState) -> None:
         try:
@@ -270,15 +289,25 @@ class TorqueControllerNode(Node):
             if age > 1000:
                 self.counts["tau_d_too_old"] += 1
             return
+        self.tau_d_age.add(age)
+        self.cycle(st, self.motor, td)
+
+    def cycle(self, st: LinkState, motor: MotorState | None, td: DesiredTorque) -> TorqueCommand:
+        """One cycle of the torque law for validated inputs: publish and return the command.
+
+        Called when the topic inputs are complete, or directly by a plant/hardware
+        node composed in the same process (``trigger: direct``)."""
         t0 = time.perf_counter_ns()
+        self.motor = motor
         tau_m = self._compute(st, td)
         self._answered = st.stamp_ns
-        self._last_cmd = TorqueCommand(st.stamp_ns, tau_m).to_msg(self.names)
+        cmd = TorqueCommand(st.stamp_ns, tau_m)
+        self._last_cmd = self._writer.fill(st.stamp_ns, effort=tau_m)
         self.pub_cmd.publish(self._last_cmd)
         self.counts["commands"] += 1
         self.rate.tick()
         self.compute_time.add((time.perf_counter_ns() - t0) * 1e-9)
-        self.tau_d_age.add(age)
+        return cmd
 
     def _compute(self, st: LinkState, td: DesiredTorque) -> np.ndarray:
         """One cycle of the core law (the whole computation is in svea_control.core)."""

@@ -18,6 +18,7 @@ import sys
 from typing import Any, Sequence
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -26,7 +27,7 @@ from svea_msgs_py.convert import TimedSetpoint, stamp_to_ns
 
 from ..core.config import resolve_config
 from ..core.scenario import Scenario, load_scenario
-from ..nodes.common import declare, spin_nodes
+from ..nodes.common import declare, init, spin_nodes
 
 
 class ScenarioDriver(Node):
@@ -52,8 +53,9 @@ class ScenarioDriver(Node):
         self.pub_qd = self.create_publisher(JointState, topics.Q_D, qos.SETPOINT)
         self.pub_ext = self.create_publisher(JointState, topics.TAU_EXT, qos.SETPOINT)
         q = qos.control(True)
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, q)
-        self.create_subscription(JointState, topics.MOTOR_TORQUE_CMD, self._on_cmd, q)
+        self._subs = [self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, q),
+                      self.create_subscription(JointState, topics.MOTOR_TORQUE_CMD, self._on_cmd, q)]
+        self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag, qos.DIAGNOSTICS)
         self.plant_ns = -1
         self.saw_command = False
         self.published = False
@@ -77,6 +79,14 @@ class ScenarioDriver(Node):
     def _on_cmd(self, msg: JointState) -> None:
         self.saw_command = True
 
+    def _on_diag(self, msg: DiagnosticArray) -> None:
+        """Plant time once the cycle-rate subscriptions are gone (1 Hz is enough to stop)."""
+        for st in msg.status:
+            if st.name.endswith("/plant"):
+                for kv in st.values:
+                    if kv.key == "t":
+                        self.plant_ns = max(self.plant_ns, int(float(kv.value) * 1e9))
+
     def _publish_schedule(self) -> None:
         t0 = self.t0_ns or 0
         for ns, val in self.scenario.q_d_events():
@@ -84,6 +94,9 @@ class ScenarioDriver(Node):
         for ns, val in self.scenario.tau_ext_events():
             self.pub_ext.publish(TimedSetpoint(t0 + ns, val).to_msg(self.names, "effort"))
         self.published = True
+        for sub in self._subs:  # no cycle-rate load from here on
+            self.destroy_subscription(sub)
+        self._subs = []
         self.get_logger().info(f"scenario '{self.scenario.name}' scheduled from plant time {t0 * 1e-9:.3f} s "
                                f"for {self.scenario.duration:g} s")
 
@@ -99,7 +112,7 @@ def main(args: Sequence[str] | None = None) -> int:
         a = p.parse_args(argv[1:])
         argv = [argv[0], "--ros-args", "-p", f"scenario_file:={a.scenario}", "-p", f"joints:={a.joints}",
                 "-p", f"offset:={a.offset}", "-p", f"lead:={a.lead}"]
-    rclpy.init(args=argv)
+    init(argv)
     node = ScenarioDriver()
     return spin_nodes([node], "events", until=lambda: node.done)
 

@@ -27,6 +27,7 @@ still with tau_m = 0 (standby), which does not trip the watchdog.
 from __future__ import annotations
 
 import bisect
+import sys
 import threading
 import time
 from typing import Any, Sequence
@@ -46,7 +47,7 @@ from svea_control.core.signals import quantize
 from svea_control.nodes.common import declare, diagnostics_msg, main_for, print_summary, status
 from svea_control.timing import LatencyWindow
 from svea_msgs_py import qos, topics
-from svea_msgs_py.convert import LinkState, MessageError, MotorState, TimedSetpoint, TorqueCommand, ns_to_stamp
+from svea_msgs_py.convert import JointStateWriter, LinkState, MessageError, MotorState, TimedSetpoint, TorqueCommand, ns_to_stamp
 
 from ..plant import FJRPlant, PlantParams
 from ..scenario import cycle_stamp_ns, load_scenario
@@ -119,14 +120,16 @@ class PlantNode(Node):
                 read_only=True)
         declare(self, "scenario_file", "", "optional scenario YAML: its tau_ext schedule is applied by the plant",
                 read_only=True)
-        declare(self, "watchdog_cycles", 10, "cycles without an acceptable command before safe torque off",
-                lo=1, hi=100000, integer=True, read_only=True)
+        declare(self, "watchdog_cycles", 0, "cycles without an acceptable command before safe torque off "
+                "(0: 100 ms worth at rate_hz)", lo=0, hi=1000000, integer=True, read_only=True)
         declare(self, "max_command_age", 2, "oldest command (in cycles) still applied", lo=0, hi=1000,
                 integer=True, read_only=True)
         declare(self, "lockstep_timeout", 2.0, "lockstep: wall seconds to wait for a command before the "
                 "watchdog trips", lo=0.001, read_only=True)
         declare(self, "spin_margin_us", 150.0, "realtime: busy-wait this long before each tick [us]", lo=0.0,
                 read_only=True)
+        declare(self, "trigger", "topic", "topic: commands arrive on motor_torque_cmd; direct: the controllers "
+                "composed in this process are called in the cycle (see attach)", read_only=True)
         declare(self, "min_subscribers", 0, "hold the first state until joint_states has this many readers",
                 lo=0, hi=100, integer=True, read_only=True)
         declare(self, "joint_names", topics.joint_names(n), "joint names", read_only=True)
@@ -145,11 +148,12 @@ class PlantNode(Node):
         self.substeps = int(g["substeps"]) or self.plant.substeps_for(self.T)
         self.enc_res, self.tj_res = float(g["encoder_resolution"]), float(g["tau_j_resolution"])
         self.duration_ns = int(round(float(g["duration"]) * 1e9))
-        self.watchdog_cycles = int(g["watchdog_cycles"])
+        self.watchdog_cycles = int(g["watchdog_cycles"]) or max(1, int(np.ceil(0.1 * self.rate_hz)))
         self.max_age = int(g["max_command_age"])
         self.lockstep_timeout = float(g["lockstep_timeout"])
         self.spin_margin = float(g["spin_margin_us"]) * 1e-6
         self.names = list(g["joint_names"])
+        self._w_link, self._w_motor = JointStateWriter(self.names), JointStateWriter(self.names)
         self._tau_ext_events: list[tuple[int, int, np.ndarray]] = []
         self._arrivals = 0
         self.tau_ext = np.zeros(n)
@@ -179,7 +183,8 @@ class PlantNode(Node):
         self.pub_link = self.create_publisher(JointState, topics.JOINT_STATES, qp)
         self.pub_motor = self.create_publisher(JointState, topics.MOTOR_STATES, qp)
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK, 10) if self.mode == "lockstep" else None
-        self.create_subscription(JointState, topics.MOTOR_TORQUE_CMD, self._on_cmd, q)
+        if self.get_parameter("trigger").value == "topic":  # direct: commands come from attach()ed calls
+            self.create_subscription(JointState, topics.MOTOR_TORQUE_CMD, self._on_cmd, q)
         self.create_subscription(JointState, topics.TAU_EXT, self._on_tau_ext, qos.SETPOINT)
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
         self.create_service(Trigger, topics.ENABLE, self._srv_enable)
@@ -187,9 +192,15 @@ class PlantNode(Node):
         self.create_timer(1.0, self._publish_diagnostics)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        # The cycle thread and the executor thread share the GIL; Python's default
+        # 5 ms switch interval would let one hold it for a whole 15 cycles at 3 kHz.
+        sys.setswitchinterval(min(sys.getswitchinterval(), 1e-4))
         self.min_subscribers = int(g["min_subscribers"])
         self._started = False
-        if self.mode == "lockstep":
+        self._direct: tuple[Any, Any] | None = None
+        if self.get_parameter("trigger").value == "direct":
+            pass  # the composing process calls attach() and start_direct()
+        elif self.mode == "lockstep":
             self._wait_start = time.monotonic()
             self.create_timer(0.05, self._lockstep_watchdog)
             self._lockstep_watchdog()
@@ -220,6 +231,9 @@ class PlantNode(Node):
             if np.any(np.abs(cmd.tau_m) > self.actuator.tau_m_max):
                 raise MessageError(f"effort: |tau_m| above tau_m_max {self.actuator.tau_m_max.tolist()}: "
                                    f"{cmd.tau_m.tolist()}")
+            if cmd.stamp_ns > self.stamp():
+                raise MessageError(f"header.stamp {cmd.stamp_ns} ns answers a state not published yet "
+                                   f"(plant time {self.stamp()} ns)")
         except MessageError as exc:
             self.counts["rejected"] += 1
             self.get_logger().warning(f"motor_torque_cmd refused: {exc}", throttle_duration_sec=1.0)
@@ -253,12 +267,15 @@ class PlantNode(Node):
                 for old in sorted(self._pub_time)[: len(self._pub_time) // 2]:
                     self._pub_time.pop(old, None)
                     self._answered.discard(old)
+        self._publish_msgs(link, motor)
+
+    def _publish_msgs(self, link: LinkState, motor: MotorState) -> None:
         if self.pub_clock is not None:
             c = Clock()
-            c.clock = ns_to_stamp(ns)
+            c.clock = ns_to_stamp(link.stamp_ns)
             self.pub_clock.publish(c)
-        self.pub_motor.publish(motor.to_msg(self.names))
-        self.pub_link.publish(link.to_msg(self.names))
+        self.pub_motor.publish(self._w_motor.fill(motor.stamp_ns, motor.theta, motor.thetadot, motor.tau_m))
+        self.pub_link.publish(self._w_link.fill(link.stamp_ns, link.q, link.qdot, link.tau_j))
 
     def _tau_ext_at(self, ns: int) -> np.ndarray:
         with self._lock:
@@ -280,8 +297,9 @@ class PlantNode(Node):
         if self.duration_ns and self.stamp() >= self.duration_ns:
             self.finished = True
 
-    def _select_command(self) -> np.ndarray:
-        """Realtime rule: the newest command not older than max_command_age cycles."""
+    def _select_command(self) -> np.ndarray | None:
+        """Realtime rule: the newest command not older than max_command_age cycles
+        (zeros in standby; None when the newest is stale: refused for this cycle)."""
         prev = self.stamp(self.k - 1) if self.k > 0 else None
         with self._lock:
             cmd = self._cmd
@@ -293,7 +311,7 @@ class PlantNode(Node):
             self.counts["on_time" if answered_prev and cmd.stamp_ns == prev else "not_on_time"] += 1
         if age > self.max_age:
             self.counts["stale"] += 1
-            return None  # type: ignore[return-value]
+            return None
         self._last_good_k = self.k
         return cmd.tau_m
 
@@ -321,22 +339,75 @@ class PlantNode(Node):
         self._publish_state()
         while not self._stop.is_set() and not self.finished:
             t_next += self.T
-            rem = t_next - time.monotonic()
-            if rem > self.spin_margin:
-                time.sleep(rem - self.spin_margin)
-            while time.monotonic() < t_next:
-                pass
+            self._wait_until(t_next)
             if time.monotonic() - t_next > self.T:
                 self.counts["overruns"] += 1
                 t_next = time.monotonic()
             tau = self._select_command()
-            ok = tau is not None
-            self._watchdog(ok)
-            if self.sto or not ok:
-                tau = np.zeros(self.n) if self.sto or not ok else tau
-            self._advance(tau)
+            self._watchdog(tau is not None)
+            self._advance(np.zeros(self.n) if self.sto or tau is None else tau)
             self._publish_state()
         self.get_logger().info(f"plant finished at t = {self.stamp() * 1e-9:.3f} s")
+
+    # direct (composed in one process) ---------------------------------------------------------------
+    def attach(self, impedance: Any, torque: Any) -> None:
+        """Close the loop in-process: every cycle calls ``impedance.cycle`` and
+        ``torque.cycle`` synchronously (the controllers still publish tau_d and the
+        command, and keep their parameters, services and diagnostics).  Replaces
+        the topic path; must be called before :meth:`start_direct`."""
+        self._direct = (impedance, torque)
+
+    def start_direct(self) -> None:
+        """Run the attached loop in a thread (lockstep: as fast as possible; realtime: paced)."""
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._direct_loop, name="plant-direct", daemon=True)
+        self._thread.start()
+
+    def _direct_cycle(self) -> None:
+        imp, tq = self._direct
+        x, ns = self.x, self.stamp()
+        tj = self.plant.tau_j(x)
+        link = LinkState(ns, quantize(x[0], self.enc_res), x[1].copy(), quantize(tj, self.tj_res))
+        motor = MotorState(ns, quantize(x[2], self.enc_res), x[3].copy(), self.tau_m.copy())
+        t0 = time.monotonic()
+        self._publish_msgs(link, motor)
+        cmd = tq.cycle(link, motor, imp.cycle(link))
+        self.latency.add(time.monotonic() - t0)
+        self.counts["answers"] += 1
+        self.standby = False
+        self._advance(np.zeros(self.n) if self.sto else cmd.tau_m)
+
+    def _direct_loop(self) -> None:
+        try:
+            while self.pub_link.get_subscription_count() < self.min_subscribers and not self._stop.is_set():
+                time.sleep(0.01)
+            self._k_first = self.k
+            t_next = time.monotonic()
+            while not self._stop.is_set() and not self.finished:
+                if self.mode == "realtime":
+                    t_next += self.T
+                    self._wait_until(t_next)
+                    late = time.monotonic() - t_next
+                    self.counts["on_time" if late < self.T else "not_on_time"] += 1
+                    if late > self.T:
+                        self.counts["overruns"] += 1
+                        t_next = time.monotonic()
+                else:
+                    self.counts["on_time"] += 1
+                self._direct_cycle()
+        except Exception as exc:  # noqa: BLE001 - the context goes away under us at shutdown
+            if not self._stop.is_set() and rclpy.ok():
+                self.get_logger().error(f"direct loop stopped: {exc!r}")
+                raise
+
+    def _wait_until(self, t: float) -> None:
+        """Sleep, then spin for the last ``spin_margin``; the spin yields the GIL on
+        every turn (time.sleep(0)) so that the executor thread can take in commands."""
+        rem = t - time.monotonic()
+        if rem > self.spin_margin:
+            time.sleep(rem - self.spin_margin)
+        while time.monotonic() < t:
+            time.sleep(0)
 
     # lockstep --------------------------------------------------------------------------------------
     def _lockstep_step(self, cmd: TorqueCommand) -> None:

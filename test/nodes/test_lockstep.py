@@ -1,0 +1,117 @@
+"""The scenario through the ROS graph in lockstep reproduces the offline simulator.
+
+``svea_sim.bringup.run`` starts the plant, torque and impedance nodes as separate
+processes in lockstep mode (the plant and the impedance node read the scenario
+file), records the cyclic topics and stops everything with SIGINT. The same
+configuration through ``svea_sim.runner`` (the same core code) must give the same
+trajectory: max |q_ros - q_sim| < 1e-9 rad.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import svea_sim.bringup as bringup
+from svea_sim.bringup import RunConfig
+from svea_sim.runner import load_setup
+
+SCENARIO = """\
+name: lockstep_short
+description: q_d step, a push, a step into the end stop (shortened main scenario)
+duration: 1.2
+q0: 0.0
+q_d:
+  - {t: 0.0, value: -0.2}
+  - {t: 0.8, value: 0.2}
+tau_ext:
+  - {start: 0.3, end: 0.5, value: 10.0}
+"""
+
+
+@pytest.fixture
+def scenario_file(tmp_path: Path) -> Path:
+    p = tmp_path / "scenario.yaml"
+    p.write_text(SCENARIO)
+    return p
+
+
+@pytest.fixture
+def raw_coverage(monkeypatch):
+    """What the bring-up's observer received, before the summary fills gaps:
+    the number of cycles without a sample, per recorded field."""
+    seen: dict[str, int] = {}
+    orig = bringup.to_result
+
+    def spy(rec, *a, **kw):
+        for f, v in rec.a.items():
+            seen[f] = int(np.isnan(v).any(axis=1).sum())
+        seen["cycles"] = rec.cycles
+        return orig(rec, *a, **kw)
+    monkeypatch.setattr(bringup, "to_result", spy)
+    return seen
+
+
+def run_both(tmp_path: Path, scenario: Path, system: str, controller: str, duration: float | None):
+    out = tmp_path / "run"
+    summary = bringup.run(RunConfig(mode="lockstep", rate_hz=3000.0, system=system, controller=controller,
+                                    scenario=str(scenario), duration=duration, out=out, timeout=120.0),
+                          log=lambda *_: None)
+    setup = load_setup(system, controller, str(scenario))
+    scen = setup.scenario if duration is None else setup.scenario.with_duration(duration)
+    sim = setup.simulation().run(scen)
+    rec = dict(np.load(out / "recording.npz"))
+    return summary, sim, rec, out
+
+
+def check_reproduces(summary, sim, rec, raw_coverage, out: Path, cycles: int) -> None:
+    logs = "\n".join(f"--- {p.name}\n{p.read_text()[-2000:]}" for p in sorted(out.glob("*.log")))
+    assert summary["completed"], logs
+    assert summary["clean_shutdown"], (summary["exit_codes"], logs)
+    assert all(c == 0 for c in summary["exit_codes"].values()), summary["exit_codes"]
+    assert set(summary["exit_codes"]) == {"plant", "torque_controller", "impedance_controller"}
+    assert summary["recorded_cycles"] == cycles
+    # every cycle arrived (the npz has gaps forward-filled, so coverage is checked on the raw record)
+    assert raw_coverage["cycles"] == cycles
+    missing = {f: n for f, n in raw_coverage.items() if f != "cycles" and n}
+    assert not missing, f"cycles without a sample: {missing}"
+    for f in ("q", "qdot", "theta", "tau_j", "tau_d", "tau_m", "q_d"):
+        assert rec[f].shape == (cycles, 1), f
+        assert np.all(np.isfinite(rec[f])), f
+
+    assert sim.q.shape == (cycles, 1)
+    dq = np.max(np.abs(rec["q"] - sim.q))
+    assert dq < 1e-9, f"max |q_ros - q_sim| = {dq:.3g} rad"
+    assert np.max(np.abs(rec["qdot"] - sim.qdot)) < 1e-9
+    assert np.max(np.abs(rec["tau_d"] - sim.tau_d)) < 1e-9
+    assert np.max(np.abs(rec["q_d"] - sim.q_d)) == 0.0
+    # motor_states carries the torque applied over the previous period
+    assert np.all(rec["tau_m"][0] == 0.0)
+    dtm = np.max(np.abs(rec["tau_m"][1:] - sim.tau_m[:-1]))
+    assert dtm < 1e-9, f"max |tau_m_ros[k] - tau_m_sim[k-1]| = {dtm:.3g} Nm"
+    # the run is not trivial: the loop moved the link, the push and the end stop acted
+    assert np.min(sim.q) < -0.1
+    assert np.max(np.abs(sim.tau_m)) > 10.0
+
+
+def test_lockstep_svea_tc_df_reproduces_the_offline_simulator(domain, tmp_path, scenario_file, raw_coverage):
+    summary, sim, rec, out = run_both(tmp_path, scenario_file, "table2_svea", "sim_svea_tc_df", None)
+    check_reproduces(summary, sim, rec, raw_coverage, out, cycles=3600)
+
+
+def test_lockstep_sea_tc_df_reproduces_the_offline_simulator(domain, tmp_path, scenario_file, raw_coverage):
+    summary, sim, rec, out = run_both(tmp_path, scenario_file, "table2_sea", "sim_sea_tc_df_kd20", None)
+    check_reproduces(summary, sim, rec, raw_coverage, out, cycles=3600)
+
+
+def test_summary_of_a_run_ending_shortly_after_the_last_step(scenario_file):
+    # the exact call bringup.run() makes on its recording, here on the offline result (cheap)
+    from svea_sim.metrics import collision_verdict
+
+    setup = load_setup("table2_sea", "sim_sea_tc_df_kd20", str(scenario_file))
+    scen = setup.scenario.with_duration(0.9)
+    res = setup.simulation().run(scen)
+    v = collision_verdict(res, scen.last_step_time)
+    assert isinstance(v.stable, bool)

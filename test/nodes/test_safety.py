@@ -1,0 +1,230 @@
+"""Safety of the running graph: clean SIGINT shutdown, and the plant's watchdog
+taking the motor to safe torque off when the torque node dies (realtime and lockstep).
+
+The stack runs at 500 Hz (a controller file for that rate is written into tmp_path)
+from the params file the bring-up generates (``svea_sim.bringup.node_parameters``).
+Cycle counts are taken from message stamps (plant time), never from wall time.
+"""
+
+from __future__ import annotations
+
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from sensor_msgs.msg import JointState
+
+from svea_control.core.config import resolve_config
+from svea_msgs_py import qos
+from svea_msgs_py.convert import TimedSetpoint, stamp_to_ns
+from svea_sim.bringup import RunConfig, node_parameters
+
+from graph_util import IMPEDANCE_MODULE, PLANT, PLANT_MODULE, TORQUE_MODULE, wait_for, write_params
+
+RATE = 500.0
+PERIOD_NS = 1e9 / RATE
+# The plant's default watchdog is 10 cycles; at 500 Hz on this shared 2-core machine (with
+# the test process listening too) the plant sees 15-cycle stretches without a fresh
+# command in a few seconds of normal running, so 10 trips spuriously in a quarter to half
+# of the runs. 50 cycles (100 ms) keeps the kill the only trip.
+WATCHDOG_CYCLES = 50
+MARGIN_CYCLES = 40         # this machine is shared and noisy
+
+
+def controller_500hz(tmp_path: Path) -> Path:
+    d = yaml.safe_load(resolve_config("sim_svea_tc_df", "controllers").read_text())
+    d["signal"]["rate_hz"] = RATE
+    for k in ("fc_qdot", "fc_qddot", "fc_thetadot", "fc_tau_j_dot"):
+        assert d["signal"].get(k) is None or d["signal"][k] < RATE / 2, k
+    p = tmp_path / "ctl_500hz.yaml"
+    p.write_text(yaml.safe_dump(d, sort_keys=False))
+    return p
+
+
+def cycle(msg: JointState) -> int:
+    return int(round(stamp_to_ns(msg.header.stamp) / PERIOD_NS))
+
+
+class Stack:
+    """Plant, torque and impedance processes plus the test's subscriptions."""
+
+    def __init__(self, procs, ros, tmp_path: Path, mode: str, plant_extra: dict | None = None) -> None:
+        self.procs, self.ros = procs, ros
+        extra = {"impedance_controller": {"q_d": [-0.2]},            # hold away from the end stop ...
+                 "plant": {"watchdog_cycles": WATCHDOG_CYCLES, **(plant_extra or {})}}
+        cfg = RunConfig(mode=mode, rate_hz=RATE, controller=str(controller_500hz(tmp_path)), extra=extra)
+        self.params = write_params(tmp_path / "params.yaml", node_parameters(cfg))
+        # the plant holds its first state until joint_states has 3 readers: both controllers and us
+        self.link = ros.collect(JointState, "joint_states", qos.RECORD)
+        self.motor = ros.collect(JointState, "motor_states", qos.RECORD)
+        self.cmds = ros.collect(JointState, "motor_torque_cmd", qos.RECORD)
+        if mode == "realtime":
+            # ... against a constant 10 Nm push, so that the motor torque is clearly non-zero
+            pub = ros.publisher(JointState, "tau_ext", qos.SETPOINT)
+            pub.publish(TimedSetpoint(0, np.array([10.0])).to_msg(["joint1"], "effort"))
+            self._keep = pub
+        args = ["--params-file", str(self.params)]
+        self.torque = procs.start("torque_controller", TORQUE_MODULE, args)
+        self.imp = procs.start("impedance_controller", IMPEDANCE_MODULE, args)
+        self.plant = procs.start("plant", PLANT_MODULE, args)
+
+    def motor_since(self, k0: int) -> list[tuple[int, float]]:
+        return [(cycle(m), float(m.effort[0])) for _, m in self.ros.snapshot(self.motor) if cycle(m) >= k0]
+
+    def last_cycle(self, lst: list) -> int:
+        s = self.ros.snapshot(lst)
+        return max((cycle(m) for _, m in s), default=-1)
+
+    def wait_running(self, cycles: int, timeout: float = 30.0) -> None:
+        try:
+            wait_for(lambda: len(self.ros.snapshot(self.cmds)) > 0 and self.last_cycle(self.motor) >= cycles,
+                     timeout, 0.05, f"the loop to run {cycles} cycles")
+        except BaseException:
+            print(self.procs.describe())
+            raise
+
+
+@pytest.fixture
+def realtime_stack(procs, ros, tmp_path):
+    return Stack(procs, ros, tmp_path, "realtime")
+
+
+def test_clean_sigint_shutdown(realtime_stack, procs, ros):
+    st = realtime_stack
+    st.wait_running(50)
+    t0 = time.monotonic()
+    k0 = st.last_cycle(st.motor)
+    time.sleep(3.0)
+    assert all(p.alive() for p in procs.procs), procs.describe()
+    k1 = st.last_cycle(st.motor)
+    wall = time.monotonic() - t0
+    # the plant ran in real time (within a generous factor) and the loop was closed
+    assert (k1 - k0) / RATE > 0.5 * wall, (k0, k1, wall)
+    assert len(ros.snapshot(st.cmds)) > 0.5 * (k1 - k0)
+    effort = [e for k, e in st.motor_since(k0)]
+    assert effort and all(np.isfinite(effort)) and np.max(np.abs(effort)) > 1.0  # holding against the push
+    # the source first (as an operator stops a robot), then the controllers; SIGINT while a
+    # controller is busy receiving is test_sigint_while_receiving_exits_0 below
+    t_int = time.monotonic()
+    st.plant.popen.send_signal(signal.SIGINT)
+    codes = {"plant": st.plant.wait(10.0)}
+    for p in (st.torque, st.imp):
+        p.popen.send_signal(signal.SIGINT)
+    codes.update({p.name: p.wait(10.0) for p in (st.torque, st.imp)})
+    took = time.monotonic() - t_int
+    assert codes == {"plant": 0, "torque_controller": 0, "impedance_controller": 0}, procs.describe()
+    assert took < 8.0, f"shutdown took {took:.1f} s"
+    for p in (st.plant, st.torque, st.imp):
+        assert "SVEA_NODE_SUMMARY" in p.output(), p.output()[-2000:]
+
+
+def test_killing_the_torque_node_gives_safe_torque_off_in_bounded_cycles(realtime_stack, procs, ros):
+    st = realtime_stack
+    st.wait_running(int(1.0 * RATE))
+    d = ros.wait_diag(PLANT, lambda d: d.get("mode") == "realtime", timeout=5.0)
+    assert d["safe_torque_off"] is False, d
+    k_before = st.last_cycle(st.motor)
+    recent = [e for k, e in st.motor_since(k_before - 50)]
+    assert np.max(np.abs(recent)) > 1.0, recent     # the motor torque is non-zero before the kill
+
+    st.torque.kill()                                 # SIGKILL, by PID
+    assert st.torque.wait(5.0) == -signal.SIGKILL
+    d = ros.wait_diag(PLANT, lambda d: d.get("safe_torque_off") is True, timeout=6.0,
+                      what="the plant to report safe torque off")
+    assert d["watchdog_trips"] == 1, d
+    k_trip = st.last_cycle(st.motor)
+    # the plant goes on publishing after the trip (it does not crash or stop)
+    wait_for(lambda: st.last_cycle(st.motor) >= k_trip + int(0.5 * RATE), 10.0, 0.05,
+             "the plant to keep publishing after safe torque off")
+    assert st.plant.alive(), procs.describe()
+
+    cmds = ros.snapshot(st.cmds)
+    k_last_cmd = max(cycle(m) for _, m in cmds)
+    motor = sorted(st.motor_since(k_last_cmd))
+    # the first cycle from which on the applied torque is exactly zero (and stays so)
+    nonzero = [k for k, e in motor if e != 0.0]
+    k_zero = (max(nonzero) + 1) if nonzero else k_last_cmd
+    print(f"zero torque {k_zero - k_last_cmd} cycles after the last command (stamp cycle {k_last_cmd})")
+    assert k_zero - k_last_cmd <= WATCHDOG_CYCLES + MARGIN_CYCLES, (k_last_cmd, k_zero, motor[:60])
+    after = [e for k, e in motor if k >= k_zero]
+    assert len(after) > 0.4 * RATE and all(e == 0.0 for e in after)
+    d = ros.next_diag(PLANT)
+    assert d["safe_torque_off"] is True and d["watchdog_trips"] == 1, d
+
+    codes = procs.stop([st.plant, st.imp])
+    assert codes == {"plant": 0, "impedance_controller": 0}, procs.describe()
+
+
+def test_lockstep_plant_trips_after_lockstep_timeout_and_goes_on_at_zero_torque(procs, ros, tmp_path):
+    timeout_s = 0.5
+    st = Stack(procs, ros, tmp_path, "lockstep", plant_extra={"lockstep_timeout": timeout_s})
+    st.wait_running(200)
+    st.torque.kill()
+    t_kill = time.monotonic()
+    assert st.torque.wait(5.0) == -signal.SIGKILL
+    d = ros.wait_diag(PLANT, lambda d: d.get("safe_torque_off") is True, timeout=8.0,
+                      what="the plant to report safe torque off")
+    assert d["watchdog_trips"] == 1 and d["mode"] == "lockstep", d
+    motor = ros.snapshot(st.motor)
+    # the state the dead node never answered: what the plant re-publishes while it waits
+    # (the test may have missed the very last command, so it is not taken from the commands)
+    k_held = max(cycle(m) for t, m in motor if t < t_kill + 0.4 * timeout_s)
+    k_last_cmd = max(cycle(m) for _, m in ros.snapshot(st.cmds))
+    assert k_held - k_last_cmd in (1, 2), (k_held, k_last_cmd)
+    wait_for(lambda: st.last_cycle(st.motor) >= k_held + int(0.5 * RATE), 10.0, 0.05,
+             "the plant to go on after the trip")
+    assert st.plant.alive(), procs.describe()
+
+    motor = ros.snapshot(st.motor)
+    # the plant waited at k_held for lockstep_timeout (wall) before it went on
+    first_after = min(t for t, m in motor if cycle(m) > k_held)
+    print(f"lockstep: held cycle {k_held} for {first_after - t_kill:.3f} s wall after the kill")
+    assert first_after - t_kill >= 0.8 * timeout_s, first_after - t_kill
+    held = [cycle(m) for t, m in motor if t_kill + 0.4 * timeout_s <= t < t_kill + 0.8 * timeout_s]
+    assert held and set(held) == {k_held}, held   # re-published while it waited, not advanced
+    # ... and then at zero torque: motor_states from k_held + 1 on carry tau_m = 0 exactly
+    after = [(cycle(m), float(m.effort[0])) for _, m in motor if cycle(m) > k_held]
+    assert after and all(e == 0.0 for _, e in after), after[:20]
+    link_after = [m for _, m in ros.snapshot(st.link) if cycle(m) > k_held]
+    assert all(np.all(np.isfinite(m.position)) for m in link_after)
+
+    codes = procs.stop([st.plant, st.imp])
+    assert codes == {"plant": 0, "impedance_controller": 0}, procs.describe()
+
+
+def test_sigint_while_receiving_exits_0(procs, ros):
+    """A torque node kept busy refusing malformed joint_states (many names: slow to convert)
+    still exits 0 on SIGINT. Up to 6 rounds of 2 processes, since the landing point of the
+    signal is a race."""
+    import threading
+
+    from svea_msgs_py import qos as q
+
+    pub = ros.publisher(JointState, "joint_states", q.CONTROL_PUB)
+    flood = JointState()
+    flood.name = ["joint1"] * 100_000
+    for rnd in range(6):
+        ps = [procs.start(f"torque_{rnd}_{i}", TORQUE_MODULE, ["-r", f"__node:=torque_controller_{rnd}_{i}"])
+              for i in range(2)]
+        wait_for(lambda: pub.get_subscription_count() >= 2, 30.0, 0.05, "the torque nodes to subscribe")
+        stop = threading.Event()
+
+        def run() -> None:
+            while not stop.is_set():
+                pub.publish(flood)
+                time.sleep(0.002)
+        th = threading.Thread(target=run, daemon=True)
+        th.start()
+        try:
+            time.sleep(1.0)
+            for p in ps:
+                p.sigint()
+            codes = {p.name: p.wait(10.0) for p in ps}
+        finally:
+            stop.set()
+            th.join(timeout=5.0)
+        assert all(c == 0 for c in codes.values()), (codes, [p.output()[-800:] for p in ps])
+        wait_for(lambda: pub.get_subscription_count() == 0, 10.0, 0.05, "the old subscriptions to go")
