@@ -4,7 +4,7 @@
 #   make test    venv + deps + our packages, then pytest on test/
 #   make demo    run the simulator demo into runs/demo
 #   make build   colcon build of src/ into build/ install/ log/
-#   make bench   bench/sweep_speed.py
+#   make bench   bench/sweep_speed.py and bench/loop_latency.py
 #   make clean   remove build/ install/ log/ runs/ and the stamps (keeps .venv)
 
 PYTHON ?= python3
@@ -71,6 +71,7 @@ build: $(VENV)/.deps-stamp
 
 bench: bootstrap
 	$(VPY) bench/sweep_speed.py
+	$(VPY) bench/loop_latency.py
 
 clean:
 	rm -rf build install log runs $(VENV)/.deps-stamp $(VENV)/.pkgs-stamp
