@@ -283,8 +283,11 @@ def test_substeps_keep_rk4_within_its_accurate_range():
                        env=Environment.create(1, position=0.0, stiffness=1e4))
     T = 1.0 / 3000.0
     n = plant.substeps_for(T)
-    # the regularised Coulomb slope F_c/(v_c B) is the stiffest time scale here
-    assert (T / n) * 12.0 / (1e-3 * 1.62) <= 1.0
+    # the regularised Coulomb slope F_c/(v_c B) is the stiffest time scale here: h times it
+    # stays at or below the documented 1.5, well inside RK4's real-axis stability limit 2.785
+    rate = 12.0 / (1e-3 * 1.62)
+    assert (T / n) * rate <= 1.5 < 2.785
+    assert (T / (n - 1)) * rate > 1.5  # and no more sub-steps than that needs
 
 
 # --------------------------------------------------------------------------------------
