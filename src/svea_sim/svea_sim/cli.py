@@ -27,7 +27,7 @@ from svea_control.core import ActuatorParams, ConfigError, ImpedanceGains, sigma
 
 from . import plots
 from .progress import ProgressBar
-from .runner import COLLISION_CONTROLLER, collision_summary, load_setup, run_setup, verdict_summary, with_overrides
+from .runner import COLLISION_CONTROLLER, collision_summary, load_setup, run_setup, with_overrides
 from .sweep import Example, grid_cells, run_cells
 
 

@@ -18,43 +18,32 @@ import time
 from typing import Any, Sequence
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from std_srvs.srv import Trigger
 
 from svea_msgs_py import qos, topics
 from svea_msgs_py.convert import DesiredTorque, JointStateWriter, LinkState, MessageError, TimedSetpoint
 
 from ..core import ConfigError, ImpedanceController, ImpedanceGains, SignalChain, make_gravity
-from ..core.config import TORQUE_PARAM_KEYS, load_controller, resolve_config, torque_from_params, torque_to_params
+from ..core.config import TORQUE_PARAM_KEYS, resolve_config, torque_from_params, torque_to_params
 from ..core.guard import check_gains
 from ..core.params import SignalChainParams
 from ..core.scenario import load_scenario
-from ..timing import LatencyWindow, RateMeter
-from .common import accept, declare, diagnostics_msg, main_for, print_summary, reject, status
+from .common import accept, declare, main_for, reject
+from .controller_base import ControllerNode
 from .gains_sync import PeerGains
-from .torque_controller import RESTART_JUMP_NS, declare_hardware
+from .torque_controller import RESTART_JUMP_NS
 
 FILTER_KEYS = ("fc_qdot", "fc_qddot")
 TUNABLE = {"stiffness", "damping", "q_d", "allow_unsafe_gains", *FILTER_KEYS}
 
 
-class ImpedanceControllerNode(Node):
+class ImpedanceControllerNode(ControllerNode):
     """The outer impedance loop node (see module docstring)."""
 
     def __init__(self, **kwargs: Any) -> None:
-        kwargs.setdefault("namespace", topics.NAMESPACE)
         super().__init__(topics.IMPEDANCE_CONTROLLER, **kwargs)
-        declare(self, "executor", "events", "executor: events or single", read_only=True)
-        sys_file = declare(self, "system_file", "table2_svea", "system YAML (path or name under config/systems)",
-                           read_only=True)
-        ctl_file = declare(self, "controller_file", "sim_svea_tc_df", "controller YAML: defaults of the gains",
-                           read_only=True)
-        self.system, self.actuator = declare_hardware(self, sys_file)
-        n = self.n = self.actuator.n
-        ctl = load_controller(resolve_config(ctl_file, "controllers"), self.actuator)
+        n, ctl = self.n, self.ctl
         declare(self, "stiffness", ctl.impedance.K_p.tolist(), "K_p of (6) per joint [Nm/rad]", constraints="each > 0")
         declare(self, "damping", ctl.impedance.K_d.tolist(), "K_d of (6) per joint [Nm s/rad]", constraints="each > 0")
         declare(self, "q_d", [0.0] * n, "desired link position per joint [rad] (applies at once)")
@@ -70,12 +59,9 @@ class ImpedanceControllerNode(Node):
             v = getattr(sp, k)
             declare(self, k, 0.0 if v is None else float(v), f"low-pass cut-off [Hz] of {k[3:]} (0: none)",
                     lo=0.0, hi=0.5 * sp.rate_hz)
-        declare(self, "allow_unsafe_gains", False, "apply gain changes that violate the passivity condition")
-        declare(self, "peer", topics.TORQUE_CONTROLLER, "torque node whose gains the guard uses", read_only=True)
-        declare(self, "trigger", "topic", "topic: run on each joint_states message; direct: called in-process "
-                "by the plant/hardware node it is composed with", read_only=True)
-        declare(self, "joint_names", topics.joint_names(n), "joint names", read_only=True)
-        declare(self, "qos_reliable", True, "reliable (true) or best-effort cyclic topics", read_only=True)
+        self.declare_common(topics.TORQUE_CONTROLLER, "torque",
+                            "topic: run on each joint_states message; direct: called in-process by the "
+                            "plant/hardware node it is composed with")
 
         v = self._values()
         self.impedance_law = ImpedanceController(ImpedanceGains.create(v["stiffness"], v["damping"], n=n),
@@ -87,8 +73,8 @@ class ImpedanceControllerNode(Node):
         self._writer = JointStateWriter(self.names)
         self._setpoints: list[tuple[int, int, np.ndarray]] = []  # (stamp, arrival order, value)
         self._arrivals = 0
-        self.counts = {"tau_d": 0, "rejected_state": 0, "rejected_q_d": 0, "setpoints": 0, "stale_state": 0,
-                       "restarts": 0}
+        self.counts.update({"tau_d": 0, "rejected_state": 0, "rejected_q_d": 0, "setpoints": 0, "stale_state": 0,
+                            "restarts": 0})
         scen_file = self.get_parameter("scenario_file").value
         if scen_file:
             scen = load_scenario(resolve_config(scen_file, "scenarios"), n)
@@ -102,14 +88,10 @@ class ImpedanceControllerNode(Node):
                                    v["allow_unsafe_gains"])
         if not self.verdict.accepted:
             raise ConfigError("impedance", self.verdict.reason)
-        self.combined_violation = False
         self._pending: tuple[ImpedanceGains | None, SignalChainParams | None] = (None, None)
-        self.enabled = True
         self._primed = False
         self._last_stamp = -1
         self._last_msg: JointState | None = None
-        self.compute_time = LatencyWindow(5000)
-        self.rate = RateMeter()
 
         q = qos.control(bool(v["qos_reliable"]))
         qp = qos.control_pub(bool(v["qos_reliable"]))
@@ -117,12 +99,7 @@ class ImpedanceControllerNode(Node):
         if v["trigger"] == "topic":
             self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, q)
         self.create_subscription(JointState, topics.Q_D, self._on_q_d, qos.SETPOINT)
-        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
-        self.create_service(Trigger, topics.ENABLE, self._srv_enable)
-        self.create_service(Trigger, topics.DISABLE, self._srv_disable)
-        self.create_service(Trigger, topics.RESET_INTEGRATORS, self._srv_reset)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.create_timer(1.0, self._publish_diagnostics)
+        self.start_common()
         self.get_logger().info(f"impedance law (6) ready: {self.verdict.reason}")
 
     # -- parameters ----------------------------------------------------------------------------
@@ -171,11 +148,8 @@ class ImpedanceControllerNode(Node):
             return
         self.torque_gains = tg
         gains = self._pending[0] or self.impedance_law.gains
-        v = check_gains(self.actuator, gains, tg, bool(self.get_parameter("allow_unsafe_gains").value))
-        self.verdict = v
-        self.combined_violation = not v.accepted
-        if self.combined_violation:
-            self.get_logger().error(f"combined gains violate the passivity condition: {v.reason}")
+        self.set_combined_verdict(check_gains(self.actuator, gains, tg,
+                                              bool(self.get_parameter("allow_unsafe_gains").value)))
 
     # -- cycle -----------------------------------------------------------------------------------
     def _on_q_d(self, msg: JointState) -> None:
@@ -251,44 +225,22 @@ class ImpedanceControllerNode(Node):
         self.compute_time.add((time.perf_counter_ns() - t0) * 1e-9)
         return out
 
-    # -- services ---------------------------------------------------------------------------------
-    def _srv_enable(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+    # -- services and diagnostics -----------------------------------------------------------------
+    def on_enable(self) -> str:
         self.enabled = True
-        res.success, res.message = True, "enabled"
-        return res
+        return "enabled"
 
-    def _srv_disable(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+    def on_disable(self) -> str:
         self.enabled = False
-        res.success, res.message = True, "disabled: publishing tau_d = 0 (safe torque off)"
-        return res
+        return "disabled: publishing tau_d = 0 (safe torque off)"
 
-    def _srv_reset(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+    def on_reset(self) -> str:
         self._primed = False
-        res.success, res.message = True, "signal chain re-initialised (the impedance law has no integrator)"
-        return res
+        return "signal chain re-initialised (the impedance law has no integrator)"
 
-    # -- diagnostics -----------------------------------------------------------------------------------
-    def diagnostics(self) -> DiagnosticStatus:
-        lat = self.compute_time.percentiles()
-        v = self.verdict
-        level, msg = DiagnosticStatus.OK, "running" if self.enabled else "disabled (tau_d = 0)"
-        if self.combined_violation:
-            level, msg = DiagnosticStatus.ERROR, "gains violate the passivity condition"
-        elif v.unsafe:
-            level, msg = DiagnosticStatus.WARN, "gains violate the passivity condition (allowed)"
+    def diagnostic_values(self) -> dict[str, Any]:
         g = self.impedance_law.gains
-        vals = {"stiffness": g.K_p.tolist(), "damping": g.K_d.tolist(), "q_d": self.q_d.tolist(),
-                "loop_rate_hz": self.rate.read(), "compute_p50_us": lat["p50_us"], "compute_p99_us": lat["p99_us"],
-                "passivity_margin": v.margin if math.isfinite(v.margin) else float("nan"), "passivity": v.reason,
-                "combined_condition_violated": self.combined_violation, **self.counts}
-        return status(self, level, msg, vals)
-
-    def _publish_diagnostics(self) -> None:
-        self.pub_diag.publish(diagnostics_msg(self, [self.diagnostics()]))
-
-    def close(self) -> None:
-        """Print the final counters (before the node is destroyed)."""
-        print_summary(self, {**self.compute_time.percentiles_named("compute"), **self.counts})
+        return {"stiffness": g.K_p.tolist(), "damping": g.K_d.tolist(), "q_d": self.q_d.tolist()}
 
 
 def main(args: Sequence[str] | None = None) -> int:

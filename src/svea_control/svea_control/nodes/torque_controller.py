@@ -15,27 +15,24 @@ the next cycle boundary, bumplessly (the integrator absorbs the output step).
 
 from __future__ import annotations
 
-import math
 import time
 from typing import Any, Sequence
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from std_srvs.srv import Trigger
 
 from svea_msgs_py import qos, topics
 from svea_msgs_py.convert import DesiredTorque, JointStateWriter, LinkState, MessageError, MotorState, TorqueCommand
 
 from ..core import ConfigError, ImpedanceGains, SignalChain, TorqueLoopInput, make_gravity, make_torque_controller
-from ..core.config import (load_controller, load_system, resolve_config, torque_from_params, torque_to_params)
+from ..core.config import torque_from_params, torque_to_params
 from ..core.guard import check_gains
-from ..core.params import ActuatorParams, SignalChainParams
+from ..core.params import SignalChainParams
 from ..core.signals import JointEstimate
-from ..timing import LatencyWindow, RateMeter
-from .common import accept, declare, diagnostics_msg, main_for, print_summary, reject, status
+from ..timing import LatencyWindow
+from .common import accept, declare, main_for, reject
+from .controller_base import ControllerNode
 from .gains_sync import IMPEDANCE_PARAM_KEYS, PeerGains
 
 RESTART_JUMP_NS = 500_000_000
@@ -55,37 +52,12 @@ def signal_from_params(v: dict[str, Any]) -> SignalChainParams:
                              **{k: _fc(float(v[k])) for k in FILTER_KEYS})
 
 
-def declare_hardware(node: Node, system_file: str) -> Any:
-    """Declare the read-only actuator limits from the system file; return the SystemConfig."""
-    system = load_system(resolve_config(system_file, "systems"))
-    a = system.actuator
-    vals = {}
-    for name, arr, desc in (("B", a.B, "motor inertia, link side [kg m^2]"),
-                            ("K_j", a.K_j, "joint stiffness [Nm/rad]"),
-                            ("D_j", a.D_j, "joint viscosity [Nm s/rad] (0: SEA)"),
-                            ("tau_m_max", a.tau_m_max, "motor torque limit [Nm]")):
-        vals[name] = declare(node, name, arr.tolist(), desc + " (hardware, read-only)", read_only=True)
-    from ..core.params import ActuatorParams  # local: keeps the import list of the module short
-    actuator = ActuatorParams.create(vals["B"], vals["K_j"], vals["D_j"], vals["tau_m_max"], n=system.n)
-    return system, actuator
-
-
-class TorqueControllerNode(Node):
+class TorqueControllerNode(ControllerNode):
     """The inner torque loop node (see module docstring)."""
 
     def __init__(self, **kwargs: Any) -> None:
-        kwargs.setdefault("namespace", topics.NAMESPACE)
         super().__init__(topics.TORQUE_CONTROLLER, **kwargs)
-        declare(self, "executor", "events", "executor: events or single", read_only=True)
-        sys_file = declare(self, "system_file", "table2_svea", "system YAML (path or name under config/systems)",
-                           read_only=True)
-        ctl_file = declare(self, "controller_file", "sim_svea_tc_df",
-                           "controller YAML (path or name under config/controllers): defaults of the gains",
-                           read_only=True)
-        self.system, self.actuator = declare_hardware(self, sys_file)
-        n = self.actuator.n
-        self.n = n
-        ctl = load_controller(resolve_config(ctl_file, "controllers"), self.actuator)
+        n, ctl = self.n, self.ctl
         tp = torque_to_params(ctl.torque)
         declare(self, "law", tp["law"], "torque law: sea_tc_df, svea_tc_df, svea_tc_vs, sea_tc_vs", read_only=True)
         declare(self, "sigma", tp["sigma"] or Parameter.Type.DOUBLE_ARRAY, "tuning parameter per joint, rules (46)/(47); "
@@ -108,19 +80,15 @@ class TorqueControllerNode(Node):
             v = getattr(sp, k)
             declare(self, k, 0.0 if v is None else float(v), f"low-pass cut-off [Hz] of {k[3:]} (0: none)",
                     lo=0.0, hi=0.5 * sp.rate_hz)
-        declare(self, "allow_unsafe_gains", False, "apply gain changes that violate the passivity condition")
         declare(self, "tau_d_max_age", 0, "use a tau_d at most this many cycles older than the state "
-                "(0: only the one answering it)", lo=0, hi=1000, integer=True)
+                "(0: only the one answering it)", lo=0, hi=1000, integer=True, read_only=True)
         declare(self, "tau_d_limit", float(10.0 * np.max(self.actuator.tau_m_max)) if np.all(
             np.isfinite(self.actuator.tau_m_max)) else 1e6, "refuse tau_d messages beyond this magnitude [Nm]",
             lo=0.0, read_only=True)
-        declare(self, "peer", topics.IMPEDANCE_CONTROLLER, "impedance node whose K_p, K_d the guard uses",
-                read_only=True)
         declare(self, "start_enabled", True, "answer states with the control law from the start", read_only=True)
-        declare(self, "trigger", "topic", "topic: run when state and tau_d messages are in; direct: called "
-                "in-process by the plant/hardware node it is composed with", read_only=True)
-        declare(self, "joint_names", topics.joint_names(n), "joint names", read_only=True)
-        declare(self, "qos_reliable", True, "reliable (true) or best-effort cyclic topics", read_only=True)
+        self.declare_common(topics.IMPEDANCE_CONTROLLER, "impedance",
+                            "topic: run when state and tau_d messages are in; direct: called in-process by the "
+                            "plant/hardware node it is composed with")
 
         vals = self._values()
         self.gains = torque_from_params(vals, self.actuator)
@@ -140,7 +108,6 @@ class TorqueControllerNode(Node):
         self.verdict = check_gains(self.actuator, self.impedance, self.gains, vals["allow_unsafe_gains"])
         if not self.verdict.accepted:
             raise ConfigError("torque", self.verdict.reason)
-        self.combined_violation = False
 
         self._pending_gains = None
         self._pending_signal: SignalChainParams | None = None
@@ -151,12 +118,12 @@ class TorqueControllerNode(Node):
         self._answered = -1
         self._last_cmd: JointState | None = None
         self._primed = False
-        self.counts = {"commands": 0, "rejected_state": 0, "rejected_motor": 0, "rejected_tau_d": 0,
-                       "tau_d_too_old": 0, "skipped_states": 0, "nonfinite_output": 0,
-                       "stale_state": 0, "restarts": 0}
-        self.compute_time = LatencyWindow(5000)
+        self.counts.update({"commands": 0, "rejected_state": 0, "rejected_motor": 0, "rejected_tau_d": 0,
+                            "tau_d_too_old": 0, "skipped_states": 0, "nonfinite_output": 0,
+                            "stale_state": 0, "restarts": 0})
+        self.tau_d_max_age = int(vals["tau_d_max_age"])
+        self.tau_d_limit = float(vals["tau_d_limit"])
         self.tau_d_age = LatencyWindow(5000)
-        self.rate = RateMeter()
 
         q = qos.control(bool(vals["qos_reliable"]))
         qp = qos.control_pub(bool(vals["qos_reliable"]))
@@ -166,12 +133,7 @@ class TorqueControllerNode(Node):
             if self.needs_motor:
                 self.create_subscription(JointState, topics.MOTOR_STATES, self._on_motor, q)
             self.create_subscription(JointState, topics.TAU_D, self._on_tau_d, q)
-        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
-        self.create_service(Trigger, topics.ENABLE, self._srv_enable)
-        self.create_service(Trigger, topics.DISABLE, self._srv_disable)
-        self.create_service(Trigger, topics.RESET_INTEGRATORS, self._srv_reset)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.create_timer(1.0, self._publish_diagnostics)
+        self.start_common()
         self.get_logger().info(f"{self.gains.law} ready: {self.verdict.reason}")
 
     # -- parameters ------------------------------------------------------------------------
@@ -212,12 +174,8 @@ class TorqueControllerNode(Node):
             self.get_logger().error(f"peer gains unusable: {exc}")
             return
         self.impedance = imp
-        v = check_gains(self.actuator, imp, self._pending_gains or self.gains,
-                        bool(self.get_parameter("allow_unsafe_gains").value))
-        self.verdict = v
-        self.combined_violation = not v.accepted
-        if self.combined_violation:
-            self.get_logger().error(f"combined gains violate the passivity condition: {v.reason}")
+        self.set_combined_verdict(check_gains(self.actuator, imp, self._pending_gains or self.gains,
+                                              bool(self.get_parameter("allow_unsafe_gains").value)))
 
     def _apply_pending(self, inp: TorqueLoopInput) -> None:
         if self._pending_signal is not None and self._pending_signal != self.signal:
@@ -269,7 +227,7 @@ class TorqueControllerNode(Node):
 
     def _on_tau_d(self, msg: JointState) -> None:
         try:
-            self.tau_d = DesiredTorque.from_msg(msg, self.n, limit=float(self.get_parameter("tau_d_limit").value))
+            self.tau_d = DesiredTorque.from_msg(msg, self.n, limit=self.tau_d_limit)
         except MessageError as exc:
             self.counts["rejected_tau_d"] += 1
             self.get_logger().warning(f"tau_d refused: {exc}", throttle_duration_sec=1.0)
@@ -285,7 +243,7 @@ class TorqueControllerNode(Node):
         age = int(round((st.stamp_ns - td.stamp_ns) / self.period_ns))
         if age < 0:
             return  # tau_d for a state not seen yet: wait for that state
-        if age > int(self.get_parameter("tau_d_max_age").value):
+        if age > self.tau_d_max_age:
             if age > 1000:
                 self.counts["tau_d_too_old"] += 1
             return
@@ -329,47 +287,23 @@ class TorqueControllerNode(Node):
             return zero
         return tau_m
 
-    # -- services --------------------------------------------------------------------------------
-    def _srv_enable(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+    # -- services and diagnostics ---------------------------------------------------------------
+    def on_enable(self) -> str:
         if not self.enabled:
             self.ctrl.reset()
         self.enabled = True
-        res.success, res.message = True, "enabled (integrators reset)"
-        return res
+        return "enabled (integrators reset)"
 
-    def _srv_disable(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+    def on_disable(self) -> str:
         self.enabled = False
-        res.success, res.message = True, "disabled: commanding zero motor torque (safe torque off)"
-        return res
+        return "disabled: commanding zero motor torque (safe torque off)"
 
-    def _srv_reset(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+    def on_reset(self) -> str:
         self.ctrl.reset()
-        res.success, res.message = True, "integrators reset"
-        return res
+        return "integrators reset"
 
-    # -- diagnostics -------------------------------------------------------------------------------
-    def diagnostics(self) -> DiagnosticStatus:
-        lat = self.compute_time.percentiles()
-        v = self.verdict
-        level = DiagnosticStatus.OK
-        msg = "running" if self.enabled else "disabled (safe torque off)"
-        if self.combined_violation or (v.unsafe and v.accepted):
-            level, msg = DiagnosticStatus.WARN, "gains violate the passivity condition"
-            if self.combined_violation:
-                level = DiagnosticStatus.ERROR
-        vals = {"law": self.gains.law, "enabled": self.enabled, "loop_rate_hz": self.rate.read(),
-                "compute_p50_us": lat["p50_us"], "compute_p99_us": lat["p99_us"], "compute_max_us": lat["max_us"],
-                "passivity_margin": v.margin if math.isfinite(v.margin) else float("nan"),
-                "passivity": v.reason, "combined_condition_violated": self.combined_violation,
-                **self.counts}
-        return status(self, level, msg, vals)
-
-    def _publish_diagnostics(self) -> None:
-        self.pub_diag.publish(diagnostics_msg(self, [self.diagnostics()]))
-
-    def close(self) -> None:
-        """Print the final counters (before the node is destroyed)."""
-        print_summary(self, {**self.compute_time.percentiles_named("compute"), **self.counts})
+    def diagnostic_values(self) -> dict[str, Any]:
+        return {"law": self.gains.law}
 
 
 def main(args: Sequence[str] | None = None) -> int:

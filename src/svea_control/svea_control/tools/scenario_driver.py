@@ -17,7 +17,6 @@ import argparse
 import sys
 from typing import Any, Sequence
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from sensor_msgs.msg import JointState

@@ -1,0 +1,131 @@
+"""What the torque and impedance nodes share: the config files and read-only
+hardware parameters, the common parameters, the enable / disable / reset
+services, the passivity-guard state and the diagnostics."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.node import Node
+from std_srvs.srv import Trigger
+
+from svea_msgs_py import qos, topics
+
+from ..core.config import load_controller, load_system, resolve_config
+from ..core.guard import GuardVerdict
+from ..core.params import ActuatorParams
+from ..timing import LatencyWindow, RateMeter
+from .common import declare, diagnostics_msg, print_summary, status
+
+
+class ControllerNode(Node):
+    """Base of the controller nodes.
+
+    Subclasses declare their own parameters between ``__init__`` and
+    :meth:`declare_common`, set ``counts`` and ``verdict``, and implement
+    :meth:`on_enable`, :meth:`on_disable`, :meth:`on_reset`,
+    :meth:`diagnostic_values` and ``_on_set_parameters``.
+    """
+
+    def __init__(self, name: str, **kwargs: Any) -> None:
+        kwargs.setdefault("namespace", topics.NAMESPACE)
+        super().__init__(name, **kwargs)
+        declare(self, "executor", "events", "executor: events or single", read_only=True)
+        sys_file = declare(self, "system_file", "table2_svea", "system YAML (path or name under config/systems)",
+                           read_only=True)
+        ctl_file = declare(self, "controller_file", "sim_svea_tc_df",
+                           "controller YAML (path or name under config/controllers): defaults of the gains",
+                           read_only=True)
+        self.system = load_system(resolve_config(sys_file, "systems"))
+        self.actuator = self._declare_hardware()
+        self.n = self.actuator.n
+        self.ctl = load_controller(resolve_config(ctl_file, "controllers"), self.actuator)
+        self.enabled = True
+        self.verdict: GuardVerdict | None = None
+        self.combined_violation = False
+        self.counts: dict[str, int] = {}
+        self.compute_time = LatencyWindow(5000)
+        self.rate = RateMeter()
+
+    def _declare_hardware(self) -> ActuatorParams:
+        """The actuator of the system file as read-only parameters."""
+        a = self.system.actuator
+        vals = {}
+        for name, arr, desc in (("B", a.B, "motor inertia, link side [kg m^2]"),
+                                ("K_j", a.K_j, "joint stiffness [Nm/rad]"),
+                                ("D_j", a.D_j, "joint viscosity [Nm s/rad] (0: SEA)"),
+                                ("tau_m_max", a.tau_m_max, "motor torque limit [Nm]")):
+            vals[name] = declare(self, name, arr.tolist(), desc + " (hardware, read-only)", read_only=True)
+        return ActuatorParams.create(vals["B"], vals["K_j"], vals["D_j"], vals["tau_m_max"], n=self.system.n)
+
+    def declare_common(self, peer: str, peer_role: str, trigger_help: str) -> None:
+        """Parameters every controller node has."""
+        declare(self, "allow_unsafe_gains", False, "apply gain changes that violate the passivity condition")
+        declare(self, "peer", peer, f"{peer_role} node whose gains the passivity guard uses", read_only=True)
+        declare(self, "trigger", "topic", trigger_help, read_only=True)
+        declare(self, "joint_names", topics.joint_names(self.n), "joint names", read_only=True)
+        declare(self, "qos_reliable", True, "reliable (true) or best-effort cyclic topics", read_only=True)
+
+    def start_common(self) -> None:
+        """Diagnostics, services and the parameter guard (after the subclass is set up)."""
+        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
+        self.create_service(Trigger, topics.ENABLE, self._service(self.on_enable))
+        self.create_service(Trigger, topics.DISABLE, self._service(self.on_disable))
+        self.create_service(Trigger, topics.RESET_INTEGRATORS, self._service(self.on_reset))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.create_timer(1.0, self._publish_diagnostics)
+
+    @staticmethod
+    def _service(hook):
+        def handle(req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+            res.success, res.message = True, hook()
+            return res
+        return handle
+
+    # -- hooks -------------------------------------------------------------------------------
+    def on_enable(self) -> str:
+        raise NotImplementedError
+
+    def on_disable(self) -> str:
+        raise NotImplementedError
+
+    def on_reset(self) -> str:
+        raise NotImplementedError
+
+    def diagnostic_values(self) -> dict[str, Any]:
+        return {}
+
+    def _on_set_parameters(self, params):  # pragma: no cover - every subclass overrides
+        raise NotImplementedError
+
+    # -- passivity guard state ----------------------------------------------------------------------
+    def set_combined_verdict(self, v: GuardVerdict) -> None:
+        """Record the verdict on the combined gains after the peer changed its own."""
+        self.verdict = v
+        self.combined_violation = not v.accepted
+        if self.combined_violation:
+            self.get_logger().error(f"combined gains violate the passivity condition: {v.reason}")
+
+    # -- diagnostics --------------------------------------------------------------------------------
+    def diagnostics(self) -> DiagnosticStatus:
+        v = self.verdict
+        level, msg = DiagnosticStatus.OK, "running" if self.enabled else "disabled (safe torque off)"
+        if self.combined_violation:
+            level, msg = DiagnosticStatus.ERROR, "gains violate the passivity condition"
+        elif v is not None and v.unsafe:
+            level, msg = DiagnosticStatus.WARN, "gains violate the passivity condition (allowed)"
+        vals = {**self.diagnostic_values(), "enabled": self.enabled, "loop_rate_hz": self.rate.read(),
+                **self.compute_time.percentiles_named("compute"),
+                "passivity_margin": v.margin if v is not None and math.isfinite(v.margin) else float("nan"),
+                "passivity": v.reason if v is not None else "", "combined_condition_violated": self.combined_violation,
+                **self.counts}
+        return status(self, level, msg, vals)
+
+    def _publish_diagnostics(self) -> None:
+        self.pub_diag.publish(diagnostics_msg(self, [self.diagnostics()]))
+
+    def close(self) -> None:
+        """Print the final counters (before the node is destroyed)."""
+        print_summary(self, {**self.compute_time.percentiles_named("compute"), **self.counts})
