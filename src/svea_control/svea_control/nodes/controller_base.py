@@ -9,15 +9,21 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
+from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from svea_msgs_py import qos, topics
+from svea_msgs_py.convert import LinkState, MessageError
 
 from ..core.config import load_controller, load_system, resolve_config
 from ..core.guard import GuardVerdict
 from ..core.params import ActuatorParams
 from ..timing import LatencyWindow, RateMeter
 from .common import declare, diagnostics_msg, print_summary, status
+
+
+RESTART_JUMP_NS = 500_000_000
+"""A state stamp this far behind the last answered one means the plant restarted."""
 
 
 class ControllerNode(Node):
@@ -45,7 +51,7 @@ class ControllerNode(Node):
         self.enabled = True
         self.verdict: GuardVerdict | None = None
         self.combined_violation = False
-        self.counts: dict[str, int] = {}
+        self.counts: dict[str, int] = {"rejected_state": 0, "stale_state": 0, "restarts": 0}
         self.compute_time = LatencyWindow(5000)
         self.rate = RateMeter()
 
@@ -99,6 +105,37 @@ class ControllerNode(Node):
 
     def _on_set_parameters(self, params):  # pragma: no cover - every subclass overrides
         raise NotImplementedError
+
+    # -- input ------------------------------------------------------------------------------------
+    def admit_state(self, msg: JointState, last_stamp: int, last_answer: JointState | None,
+                    pub: Any) -> tuple[LinkState | None, bool]:
+        """Validate a ``joint_states`` message and place its stamp.
+
+        Returns ``(state, restarted)``: ``(None, False)`` for a malformed message
+        (counted as rejected_state), a repeat of the last answered state (the answer
+        is published again: it may have been lost) or an older one (counted as
+        stale_state); ``restarted`` is True when the stamp jumped back by more than
+        :data:`RESTART_JUMP_NS` -- the plant restarted and the node must start over.
+        """
+        try:
+            st = LinkState.from_msg(msg, self.n)
+        except MessageError as exc:
+            self.counts["rejected_state"] += 1
+            self.get_logger().warning(f"joint_states refused: {exc}", throttle_duration_sec=1.0)
+            return None, False
+        if st.stamp_ns > last_stamp:
+            return st, False
+        if st.stamp_ns == last_stamp:
+            if last_answer is not None:
+                pub.publish(last_answer)
+            return None, False
+        if last_stamp - st.stamp_ns < RESTART_JUMP_NS:
+            self.counts["stale_state"] += 1
+            return None, False
+        self.get_logger().warning(f"state stamp went back to {st.stamp_ns * 1e-9:.3f} s: plant restarted, "
+                                  "starting over")
+        self.counts["restarts"] += 1
+        return st, True
 
     # -- passivity guard state ----------------------------------------------------------------------
     def set_combined_verdict(self, v: GuardVerdict) -> None:

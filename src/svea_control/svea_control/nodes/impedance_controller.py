@@ -32,7 +32,6 @@ from ..core.scenario import load_scenario
 from .common import accept, declare, main_for, reject
 from .controller_base import ControllerNode
 from .gains_sync import PeerGains
-from .torque_controller import RESTART_JUMP_NS
 
 FILTER_KEYS = ("fc_qdot", "fc_qddot")
 TUNABLE = {"stiffness", "damping", "q_d", "allow_unsafe_gains", *FILTER_KEYS}
@@ -73,8 +72,7 @@ class ImpedanceControllerNode(ControllerNode):
         self._writer = JointStateWriter(self.names)
         self._setpoints: list[tuple[int, int, np.ndarray]] = []  # (stamp, arrival order, value)
         self._arrivals = 0
-        self.counts.update({"tau_d": 0, "rejected_state": 0, "rejected_q_d": 0, "setpoints": 0, "stale_state": 0,
-                            "restarts": 0})
+        self.counts.update({"tau_d": 0, "rejected_q_d": 0, "setpoints": 0})
         scen_file = self.get_parameter("scenario_file").value
         if scen_file:
             scen = load_scenario(resolve_config(scen_file, "scenarios"), n)
@@ -172,21 +170,10 @@ class ImpedanceControllerNode(ControllerNode):
         return self.q_d
 
     def _on_state(self, msg: JointState) -> None:
-        try:
-            st = LinkState.from_msg(msg, self.n)
-        except MessageError as exc:
-            self.counts["rejected_state"] += 1
-            self.get_logger().warning(f"joint_states refused: {exc}", throttle_duration_sec=1.0)
+        st, restarted = self.admit_state(msg, self._last_stamp, self._last_msg, self.pub)
+        if st is None:
             return
-        if st.stamp_ns <= self._last_stamp:
-            if st.stamp_ns == self._last_stamp and self._last_msg is not None:
-                self.pub.publish(self._last_msg)  # a repeated state: our answer may have been lost
-                return
-            if self._last_stamp - st.stamp_ns < RESTART_JUMP_NS:
-                self.counts["stale_state"] += 1
-                return
-            self.get_logger().warning("state stamp went back: plant restarted, signal chain reset")
-            self.counts["restarts"] += 1
+        if restarted:
             self._primed = False
         self.cycle(st)
 

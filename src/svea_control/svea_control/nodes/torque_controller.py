@@ -35,8 +35,6 @@ from .common import accept, declare, main_for, reject
 from .controller_base import ControllerNode
 from .gains_sync import IMPEDANCE_PARAM_KEYS, PeerGains
 
-RESTART_JUMP_NS = 500_000_000
-"""A state stamp this far behind the last answered one means the plant restarted."""
 FILTER_KEYS = ("fc_qdot", "fc_qddot", "fc_thetadot", "fc_tau_j_dot")
 TUNABLE = set(("sigma", "L_d", "L_p", "L_i", "P_w", "I_w", "load_comp", "allow_unsafe_gains") + FILTER_KEYS)
 
@@ -118,9 +116,8 @@ class TorqueControllerNode(ControllerNode):
         self._answered = -1
         self._last_cmd: JointState | None = None
         self._primed = False
-        self.counts.update({"commands": 0, "rejected_state": 0, "rejected_motor": 0, "rejected_tau_d": 0,
-                            "tau_d_too_old": 0, "skipped_states": 0, "nonfinite_output": 0,
-                            "stale_state": 0, "restarts": 0})
+        self.counts.update({"commands": 0, "rejected_motor": 0, "rejected_tau_d": 0, "tau_d_too_old": 0,
+                            "skipped_states": 0, "nonfinite_output": 0})
         self.tau_d_max_age = int(vals["tau_d_max_age"])
         self.tau_d_limit = float(vals["tau_d_limit"])
         self.tau_d_age = LatencyWindow(5000)
@@ -189,32 +186,16 @@ class TorqueControllerNode(ControllerNode):
 
     # -- cycle ---------------------------------------------------------------------------------
     def _on_state(self, msg: JointState) -> None:
-        try:
-            st = LinkState.from_msg(msg, self.n)
-        except MessageError as exc:
-            self.counts["rejected_state"] += 1
-            self.get_logger().warning(f"joint_states refused: {exc}", throttle_duration_sec=1.0)
+        st, restarted = self.admit_state(msg, self._answered, self._last_cmd, self.pub_cmd)
+        if st is None:
             return
-        if st.stamp_ns <= self._answered:
-            if st.stamp_ns == self._answered and self._last_cmd is not None:
-                self.pub_cmd.publish(self._last_cmd)  # a repeated state: our answer may have been lost
-                return
-            if self._answered - st.stamp_ns < RESTART_JUMP_NS:
-                self.counts["stale_state"] += 1
-                return
-            self._restart(st.stamp_ns)
+        if restarted:
+            self._answered, self._primed, self.tau_d, self.motor = -1, False, None, None
+            self.ctrl.reset()
         if self.state is not None and self.state.stamp_ns != self._answered and st.stamp_ns > self.state.stamp_ns:
             self.counts["skipped_states"] += 1
         self.state = st
         self._try_compute()
-
-    def _restart(self, stamp_ns: int) -> None:
-        """The plant's time jumped back (it restarted): start over as at power-up."""
-        self.get_logger().warning(f"state stamp went back to {stamp_ns * 1e-9:.3f} s: plant restarted, "
-                                  "controller reset")
-        self.counts["restarts"] += 1
-        self._answered, self._primed, self.tau_d, self.motor = -1, False, None, None
-        self.ctrl.reset()
 
     def _on_motor(self, msg: JointState) -> None:
         try:
