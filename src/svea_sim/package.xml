@@ -10,6 +10,7 @@
   <exec_depend>svea_msgs_py</exec_depend>
   <exec_depend>svea_control</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>

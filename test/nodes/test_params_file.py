@@ -1,0 +1,21 @@
+"""The shipped ROS params file starts every node of the simulated stack, as
+`ros2 run <pkg> <exe> --ros-args --params-file config/ros/sim_main.yaml` would."""
+
+from __future__ import annotations
+
+import time
+
+from graph_util import wait_for
+
+MODULES = {"plant": "svea_sim.nodes.plant", "torque_controller": "svea_control.nodes.torque_controller",
+           "impedance_controller": "svea_control.nodes.impedance_controller"}
+
+
+def test_shipped_params_file_starts_every_node(procs, repo_root):
+    params = repo_root / "config" / "ros" / "sim_main.yaml"
+    started = [procs.start(name, mod, ["--params-file", str(params)]) for name, mod in MODULES.items()]
+    wait_for(lambda: all("ready" in p.output() for p in started), timeout=30.0, what="every node logs 'ready'")
+    time.sleep(0.5)
+    assert all(p.alive() for p in started), procs.describe()
+    codes = procs.stop(started)
+    assert codes == {name: 0 for name in MODULES}, procs.describe()
