@@ -57,9 +57,8 @@ import numpy as np
 import scipy
 from scipy.integrate import solve_ivp
 
-from svea_control.core import JointEstimate, TorqueLoopInput
 from svea_sim.metrics import growth_rate
-from svea_sim.plant import QDOT, THETADOT
+from svea_sim.plant import QDOT
 from svea_sim.sweep import build_cells, grid_cells, run_cells
 
 KE = [100.0, 10000.0]
@@ -108,29 +107,13 @@ def machine_info() -> dict:
 # naive baseline: one solve_ivp per cell
 # --------------------------------------------------------------------------------------------
 def make_cell_rhs(sim, scen):
-    """rhs(t, z) for one cell (N = 1), mirroring ``Simulation.run_ideal``'s inner rhs.
-
-    z is the flattened [plant state (4, 1); controller state (nc, 1)].
-    """
-    plant, ctrl, imp, act = sim.plant, sim.torque, sim.impedance, sim.actuator
-    n, nx = sim.n, 4
-    nc = ctrl.x.shape[0]
+    """rhs(t, z) for one cell (N = 1): ``Simulation.ideal_rhs``, the very function
+    ``run_ideal`` integrates, adapted to solve_ivp's flat state and argument order."""
+    n, rows = sim.n, 4 + sim.torque.x.shape[0]
+    closed_loop = sim.ideal_rhs(scen)
 
     def rhs(t: float, zf: np.ndarray) -> np.ndarray:
-        z = zf.reshape(nx + nc, n)
-        x, xc = z[:nx], z[nx:]
-        tau_ext = scen.tau_ext(t)
-        # the ideal JointEstimate (exact signals), as Simulation._ideal_est
-        qddot, tj = plant.link_acceleration(x, tau_ext)
-        tj_dot = act.K_j * (x[THETADOT] - x[QDOT])
-        est = JointEstimate(x[0], x[QDOT], qddot, x[2], x[THETADOT], tj, tj_dot)
-        tau_d = imp.tau_d(est.q, est.qdot, scen.q_d(t))
-        tau_d_dot = imp.tau_d_dot(est.q, est.qdot, est.qddot)
-        inp = TorqueLoopInput(est, tau_d, tau_d_dot)
-        tau_m = ctrl.output(xc, inp)
-        thetaddot = plant.motor_acceleration(x, tau_m, est.tau_j)
-        dz = np.concatenate([np.array([est.qdot, est.qddot, est.thetadot, thetaddot]),
-                             ctrl.derivative(xc, inp)])
+        dz, _ = closed_loop(zf.reshape(rows, n), t)
         return dz.ravel()
 
     return rhs

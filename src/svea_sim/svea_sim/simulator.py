@@ -146,6 +146,28 @@ class Simulation:
         tj_dot = self.actuator.K_j * (x[THETADOT] - x[QDOT])  # exact for D_j = 0 (checked in run_ideal)
         return JointEstimate(x[0], x[QDOT], qddot, x[2], x[THETADOT], tj, tj_dot)
 
+    def ideal_rhs(self, scenario: Scenario) -> Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray]]:
+        """The ideal closed loop as an ODE: ``rhs(z, t) -> (dz/dt, tau_m)`` with
+        z = [plant state (4, N); controller state], the controller evaluated on exact
+        signals (continuous rate).  ``run_ideal`` integrates it with RK4; anything
+        else (e.g. the solve_ivp baseline of bench/sweep_speed.py) can too."""
+        plant, ctrl, imp, nx = self.plant, self.torque, self.impedance, 4
+
+        def rhs(z: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
+            x, xc = z[:nx], z[nx:]
+            tau_ext = scenario.tau_ext(t)
+            est = self._ideal_est(x, tau_ext)
+            tau_d = imp.tau_d(est.q, est.qdot, scenario.q_d(t))
+            tau_d_dot = imp.tau_d_dot(est.q, est.qdot, est.qddot)
+            inp = TorqueLoopInput(est, tau_d, tau_d_dot)
+            tau_m = ctrl.output(xc, inp)
+            thetaddot = plant.motor_acceleration(x, tau_m, est.tau_j)
+            dz = np.concatenate([np.array([est.qdot, est.qddot, est.thetadot, thetaddot]),
+                                 ctrl.derivative(xc, inp)])
+            return dz, tau_m
+
+        return rhs
+
     def run_ideal(self, scenario: Scenario, *, dt: float | None = None, log_every: int = 1,
                   progress: ProgressFn | None = None) -> SimResult:
         """Continuous-rate control on exact signals, RK4 on [plant; controller] states.
@@ -160,19 +182,7 @@ class Simulation:
                                               "on tau_m (algebraic loop); use an SvEA law or D_j = 0")
         plant, ctrl, imp = self.plant, self.torque, self.impedance
         n, nx = self.n, 4
-
-        def rhs(z: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
-            x, xc = z[:nx], z[nx:]
-            tau_ext = scenario.tau_ext(t)
-            est = self._ideal_est(x, tau_ext)
-            tau_d = imp.tau_d(est.q, est.qdot, scenario.q_d(t))
-            tau_d_dot = imp.tau_d_dot(est.q, est.qdot, est.qddot)
-            inp = TorqueLoopInput(est, tau_d, tau_d_dot)
-            tau_m = ctrl.output(xc, inp)
-            thetaddot = plant.motor_acceleration(x, tau_m, est.tau_j)
-            dz = np.concatenate([np.array([est.qdot, est.qddot, est.thetadot, thetaddot]),
-                                 ctrl.derivative(xc, inp)])
-            return dz, tau_m
+        rhs = self.ideal_rhs(scenario)
 
         steps = int(round(scenario.duration / dt))
         ctrl.reset()
