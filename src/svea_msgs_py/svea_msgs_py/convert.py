@@ -10,6 +10,7 @@ from typing import Sequence
 
 import numpy as np
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 
 
@@ -164,3 +165,14 @@ class TimedSetpoint:
     @classmethod
     def from_msg(cls, msg: JointState, n: int, field: str, limit: float | None = None) -> "TimedSetpoint":
         return cls(stamp_to_ns(msg.header.stamp), read_field(msg, field, n, limit=limit))
+
+
+def plant_time_ns(msg: DiagnosticArray) -> int | None:
+    """The plant's (or hardware's) time from its /diagnostics status (key ``t`` in
+    seconds), or None if the array carries no such status."""
+    for st in msg.status:
+        if st.name.endswith("/plant") or st.name.endswith("/hardware"):
+            for kv in st.values:
+                if kv.key == "t":
+                    return int(float(kv.value) * 1e9)
+    return None

@@ -204,7 +204,7 @@ def make_observer(cfg: RunConfig, n: int, cycles: int, t0_ns: list[int | None]):
     from sensor_msgs.msg import JointState
 
     from svea_msgs_py import qos, topics
-    from svea_msgs_py.convert import stamp_to_ns
+    from svea_msgs_py.convert import plant_time_ns, stamp_to_ns
 
     class Observer(Node):
         def __init__(self) -> None:
@@ -246,11 +246,9 @@ def make_observer(cfg: RunConfig, n: int, cycles: int, t0_ns: list[int | None]):
                 self.rec.put(self._k(msg), tau_d=msg.effort, q_d=msg.position)
 
         def _diag(self, msg: DiagnosticArray) -> None:
-            for st in msg.status:
-                if st.name.endswith("/plant"):
-                    for kv in st.values:
-                        if kv.key == "t":
-                            self.last_ns = max(self.last_ns, int(float(kv.value) * 1e9))
+            t = plant_time_ns(msg)
+            if t is not None:
+                self.last_ns = max(self.last_ns, t)
 
     return Observer()
 

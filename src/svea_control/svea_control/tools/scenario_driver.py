@@ -22,7 +22,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from svea_msgs_py import qos, topics
-from svea_msgs_py.convert import TimedSetpoint, stamp_to_ns
+from svea_msgs_py.convert import TimedSetpoint, plant_time_ns, stamp_to_ns
 
 from ..core.config import resolve_config
 from ..core.scenario import Scenario, load_scenario
@@ -80,11 +80,9 @@ class ScenarioDriver(Node):
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         """Plant time once the cycle-rate subscriptions are gone (1 Hz is enough to stop)."""
-        for st in msg.status:
-            if st.name.endswith("/plant"):
-                for kv in st.values:
-                    if kv.key == "t":
-                        self.plant_ns = max(self.plant_ns, int(float(kv.value) * 1e9))
+        t = plant_time_ns(msg)
+        if t is not None:
+            self.plant_ns = max(self.plant_ns, t)
 
     def _publish_schedule(self) -> None:
         t0 = self.t0_ns or 0
