@@ -156,7 +156,12 @@ class FJRPlant:
 
     def derivative(self, x: np.ndarray, tau_m: np.ndarray, tau_ext: np.ndarray) -> np.ndarray:
         qddot, tj = self.link_acceleration(x, tau_ext)
-        return np.array([x[QDOT], qddot, x[THETADOT], self.motor_acceleration(x, tau_m, tj)])
+        dx = np.empty_like(x)  # row assignment: a third of the cost of np.array([...]) on 4 rows
+        dx[Q] = x[QDOT]
+        dx[QDOT] = qddot
+        dx[THETA] = x[THETADOT]
+        dx[THETADOT] = self.motor_acceleration(x, tau_m, tj)
+        return dx
 
     def fastest_rate(self) -> float:
         """Largest |eigenvalue| scale of the plant [1/s]: joint and contact resonances,

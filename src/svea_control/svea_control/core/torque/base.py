@@ -59,6 +59,8 @@ class TorqueController(ABC):
         self._int_rows = [self.state_names.index(s) for s in self.integrator_states]
         self.tau_m_unsat = np.zeros(n)
         self.saturated = np.zeros(n, dtype=bool)
+        self._h_key: tuple | None = None
+        self._h = np.zeros_like(self.x)
 
     # -- validation -------------------------------------------------------------------
     def _check_gains(self, gains: TorqueGains) -> None:
@@ -114,13 +116,22 @@ class TorqueController(ABC):
             for r in self._int_rows:
                 push = sat & (np.sign(xdot[r]) == np.sign(tau_u))
                 xdot[r] = np.where(push, 0.0, xdot[r])
-        a = self.decay_rates()
-        with np.errstate(divide="ignore", invalid="ignore"):
-            h = np.where(a > 0.0, -np.expm1(-a * dt) / np.where(a > 0.0, a, 1.0), dt)
-        self.x = self.x + h * xdot
+        self.x = self.x + self.step_weights(dt) * xdot
         self.tau_m_unsat = tau_u
         self.saturated = sat
         return tau
+
+    def step_weights(self, dt: float) -> np.ndarray:
+        """Exponential-Euler weights h = (1 - exp(-a dt)) / a (dt where a = 0), per state.
+
+        Cached: they change only with the gains (set_gains) or ``dt``."""
+        key = (dt, self.gains, self.actuator)  # holds the objects, so identity cannot be reused
+        if self._h_key is None or key[0] != self._h_key[0] or any(a is not b for a, b in zip(key[1:], self._h_key[1:])):
+            a = self.decay_rates()
+            with np.errstate(divide="ignore", invalid="ignore"):
+                self._h = np.where(a > 0.0, -np.expm1(-a * dt) / np.where(a > 0.0, a, 1.0), dt)
+            self._h_key = key
+        return self._h
 
     # -- runtime tuning ----------------------------------------------------------------------
     def set_gains(self, gains: TorqueGains, inp: TorqueLoopInput | None = None) -> None:
