@@ -2,7 +2,7 @@
 # robot-PC colcon build.
 #
 #   make test    venv + deps + our packages, then pytest on test/
-#   make demo    run the simulator demo into runs/demo
+#   make demo    the ROS graph runs the main scenario, then the offline comparison (runs/demo)
 #   make build   colcon build of src/ into build/ install/ log/
 #   make bench   bench/sweep_speed.py and bench/loop_latency.py
 #   make clean   remove build/ install/ log/ runs/ and the stamps (keeps .venv)
@@ -61,8 +61,18 @@ $(VENV)/.pkgs-stamp: $(VENV)/.deps-stamp $(SRC_FILES)
 test: bootstrap
 	$(VPY) -m pytest -q test
 
+# The main job: the ROS graph (plant, torque_controller, impedance_controller as
+# separate processes, realtime) plays the main scenario, then the offline
+# simulator runs the SvEA/SEA comparison of Sec. V-B. 1 kHz by default: the
+# paper's 3 kHz is out of reach across processes on a 2-core VM (README,
+# "How fast the loop closes"); e.g. make demo DEMO_RATE=3000
+# DEMO_CONTROLLER=sim_svea_tc_df DEMO_ARGS=--direct, or DEMO_ARGS="--mode lockstep".
+DEMO_RATE       ?= 1000
+DEMO_CONTROLLER ?= sim_svea_tc_df_1khz
+DEMO_ARGS       ?=
 demo: bootstrap
-	$(VENV)/bin/svea-sim demo --out runs/demo
+	$(VENV)/bin/svea-bringup --rate $(DEMO_RATE) --controller $(DEMO_CONTROLLER) --out runs/demo/graph $(DEMO_ARGS)
+	$(VENV)/bin/svea-sim demo --out runs/demo/offline
 
 # The robot-PC path: colcon from the venv (its python builds and runs the
 # packages), workspace output in build/ install/ log/ at the top level.

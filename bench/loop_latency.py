@@ -9,7 +9,8 @@ Deployments:
 * ``composed`` -- the three nodes in one process on one executor (still DDS);
 * ``direct``   -- composed, and the cycle's data path is in-process calls
   (plant -> impedance -> torque -> plant, as a controller manager runs
-  controllers); parameters, services, diagnostics and topics unchanged.
+  controllers); parameters, services, diagnostics and topics unchanged;
+* ``direct_fifo`` -- direct, with the cycle thread on SCHED_FIFO 80.
 
 For each: state-to-command latency p50/p99/max, late and missing fractions (from
 the plant's own accounting), and CPU per process.  Results go to JSON and a
@@ -37,7 +38,8 @@ from svea_sim.bringup import RunConfig, run  # noqa: E402
 
 CONTROLLER = {1000.0: "sim_svea_tc_df_1khz", 3000.0: "sim_svea_tc_df"}
 DEPLOYMENTS = {"separate": dict(composed=False, direct=False), "composed": dict(composed=True, direct=False),
-               "direct": dict(composed=True, direct=True)}
+               "direct": dict(composed=True, direct=True),
+               "direct_fifo": dict(composed=True, direct=True, rt_priority=80)}
 
 
 def one(rate: float, dep: str, seconds: float, out: Path) -> dict:

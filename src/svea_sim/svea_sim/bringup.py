@@ -66,6 +66,8 @@ class RunConfig:
     params_files: list[str] = field(default_factory=list)
     lead: float = 0.5
     record: bool = True
+    rt_priority: int = 0
+    cpu_affinity: list[int] = field(default_factory=list)
     namespace: str = "/svea"
     timeout: float | None = None
     extra: dict[str, dict[str, Any]] = field(default_factory=dict)
@@ -85,6 +87,10 @@ def node_parameters(cfg: RunConfig) -> dict[str, dict[str, Any]]:
     plant = {"system_file": sysp, "executor": cfg.executor, "mode": cfg.mode, "rate_hz": float(cfg.rate_hz),
              "q0": scen.q0.tolist(), "duration": float(duration) if lock else 0.0,
              "scenario_file": scnp if lock else "", "min_subscribers": 3 if cfg.record else 2}
+    if cfg.rt_priority:
+        plant["rt_priority"] = int(cfg.rt_priority)
+    if cfg.cpu_affinity:
+        plant["cpu_affinity"] = [int(c) for c in cfg.cpu_affinity]
     sp = ctl.signal
     if abs(sp.rate_hz - cfg.rate_hz) > 1e-9:
         raise ConfigError("--rate", f"the controller file is tuned for {sp.rate_hz:g} Hz, the plant would run at "
@@ -423,11 +429,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--executor", choices=("events", "single"), default="events")
     p.add_argument("--params-file", action="append", default=[], help="extra ROS params file (repeatable)")
     p.add_argument("--out", default="runs/bringup")
+    p.add_argument("--rt-priority", type=int, default=0, help="SCHED_FIFO priority of the plant's cycle thread")
+    p.add_argument("--cpu", type=int, action="append", default=[], help="pin the plant's cycle thread (repeatable)")
     p.add_argument("--no-record", action="store_true", help="observe timing only (lighter)")
     a = p.parse_args(argv)
     cfg = RunConfig(mode=a.mode, rate_hz=a.rate, system=a.system, controller=a.controller, scenario=a.scenario,
                     duration=a.duration, composed=a.composed or a.direct, direct=a.direct, executor=a.executor, out=Path(a.out),
-                    params_files=a.params_file, record=not a.no_record)
+                    params_files=a.params_file, record=not a.no_record, rt_priority=a.rt_priority,
+                    cpu_affinity=a.cpu)
     try:
         s = run(cfg)
     except ConfigError as exc:

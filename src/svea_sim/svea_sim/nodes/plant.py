@@ -45,6 +45,7 @@ from svea_control.core.config import resolve_config, system_from_dict
 from svea_control.core.config import load_yaml
 from svea_control.core.signals import quantize
 from svea_control.nodes.common import declare, diagnostics_msg, main_for, print_summary, status
+from svea_control.rt import RealtimeError, apply_realtime
 from svea_control.timing import LatencyWindow
 from svea_msgs_py import qos, topics
 from svea_msgs_py.convert import JointStateWriter, LinkState, MessageError, MotorState, TimedSetpoint, TorqueCommand, ns_to_stamp
@@ -128,6 +129,9 @@ class PlantNode(Node):
                 "watchdog trips", lo=0.001, read_only=True)
         declare(self, "spin_margin_us", 150.0, "realtime: busy-wait this long before each tick [us]", lo=0.0,
                 read_only=True)
+        declare(self, "rt_priority", 0, "SCHED_FIFO priority of the cycle thread (0: default policy)", lo=0,
+                hi=99, integer=True, read_only=True)
+        declare(self, "cpu_affinity", [-1], "CPUs for the cycle thread ([-1]: any)", read_only=True)
         declare(self, "trigger", "topic", "topic: commands arrive on motor_torque_cmd; direct: the controllers "
                 "composed in this process are called in the cycle (see attach)", read_only=True)
         declare(self, "min_subscribers", 0, "hold the first state until joint_states has this many readers",
@@ -152,6 +156,8 @@ class PlantNode(Node):
         self.max_age = int(g["max_command_age"])
         self.lockstep_timeout = float(g["lockstep_timeout"])
         self.spin_margin = float(g["spin_margin_us"]) * 1e-6
+        self.rt_priority = int(self.get_parameter("rt_priority").value)
+        self.cpu_affinity = [int(c) for c in self.get_parameter("cpu_affinity").value if int(c) >= 0]
         self.names = list(g["joint_names"])
         self._w_link, self._w_motor = JointStateWriter(self.names), JointStateWriter(self.names)
         self._tau_ext_events: list[tuple[int, int, np.ndarray]] = []
@@ -332,7 +338,19 @@ class PlantNode(Node):
                 self.get_logger().error(f"real-time loop stopped: {exc!r}")
                 raise
 
+    def _enter_realtime(self) -> None:
+        """Apply rt_priority / cpu_affinity to the calling (cycle) thread; a refusal is
+        logged and the loop runs with default scheduling."""
+        if self.rt_priority <= 0 and not self.cpu_affinity:
+            return
+        try:
+            self.get_logger().info(f"cycle thread: {apply_realtime(self.rt_priority, self.cpu_affinity)}")
+        except RealtimeError as exc:
+            self.counts["rt_refused"] = 1
+            self.get_logger().error(f"cycle thread keeps default scheduling: {exc}")
+
     def _realtime_cycles(self) -> None:
+        self._enter_realtime()
         while self.pub_link.get_subscription_count() < self.min_subscribers and not self._stop.is_set():
             time.sleep(0.01)
         t_next = time.monotonic()
@@ -379,6 +397,8 @@ class PlantNode(Node):
 
     def _direct_loop(self) -> None:
         try:
+            if self.mode == "realtime":
+                self._enter_realtime()
             while self.pub_link.get_subscription_count() < self.min_subscribers and not self._stop.is_set():
                 time.sleep(0.01)
             self._k_first = self.k
