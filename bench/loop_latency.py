@@ -43,7 +43,7 @@ DEPLOYMENTS = {"separate": dict(composed=False, direct=False), "composed": dict(
 
 
 def one(rate: float, dep: str, seconds: float, out: Path) -> dict:
-    cfg = RunConfig(mode="realtime", rate_hz=rate, controller=CONTROLLER[rate], duration=seconds, record=False,
+    cfg = RunConfig(mode="realtime", rate_hz=rate, controller=CONTROLLER[rate], duration=seconds, record=False, mcap=False,
                     out=out / f"{dep}_{int(rate)}", **DEPLOYMENTS[dep])
     s = run(cfg, log=lambda *_: None)
     p = s.get("nodes", {}).get("/svea/plant", {})

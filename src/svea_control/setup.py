@@ -46,6 +46,8 @@ setup(
             "torque_controller = svea_control.nodes.torque_controller:main",
             "impedance_controller = svea_control.nodes.impedance_controller:main",
             "scenario_driver = svea_control.tools.scenario_driver:main",
+            "recorder = svea_control.nodes.recorder:main",
+            "svea-mcap = svea_control.cli.mcap_tool:main",
         ],
     },
 )

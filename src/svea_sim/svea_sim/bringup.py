@@ -46,7 +46,9 @@ NODE_MODULES = {
     "plant": "svea_sim.nodes.plant",
     "torque_controller": "svea_control.nodes.torque_controller",
     "impedance_controller": "svea_control.nodes.impedance_controller",
+    "recorder": "svea_control.nodes.recorder",
 }
+MCAP_NAME = "run.mcap"
 
 
 @dataclass
@@ -66,6 +68,7 @@ class RunConfig:
     params_files: list[str] = field(default_factory=list)
     lead: float = 0.5
     record: bool = True
+    mcap: bool = True          # the recorder node writes out/run.mcap
     rt_priority: int = 0
     cpu_affinity: list[int] = field(default_factory=list)
     namespace: str = "/svea"
@@ -86,7 +89,8 @@ def node_parameters(cfg: RunConfig) -> dict[str, dict[str, Any]]:
     common = {"system_file": sysp, "controller_file": ctlp, "executor": cfg.executor}
     plant = {"system_file": sysp, "executor": cfg.executor, "mode": cfg.mode, "rate_hz": float(cfg.rate_hz),
              "q0": scen.q0.tolist(), "duration": float(duration) if lock else 0.0,
-             "scenario_file": scnp if lock else "", "min_subscribers": 3 if cfg.record else 2}
+             "scenario_file": scnp if lock else "",
+             "min_subscribers": 2 + int(cfg.record) + int(cfg.mcap)}
     if cfg.rt_priority:
         plant["rt_priority"] = int(cfg.rt_priority)
     if cfg.cpu_affinity:
@@ -102,9 +106,11 @@ def node_parameters(cfg: RunConfig) -> dict[str, dict[str, Any]]:
             raise ConfigError("--direct", "the in-process data path needs the nodes composed (--composed)")
         for d in (plant, torque, imp):
             d["trigger"] = "direct"
-        plant["min_subscribers"] = 1
+        plant["min_subscribers"] = int(cfg.record) + int(cfg.mcap)
     ns = cfg.namespace.rstrip("/")
     out = {f"{ns}/plant": plant, f"{ns}/torque_controller": torque, f"{ns}/impedance_controller": imp}
+    if cfg.mcap:
+        out[f"{ns}/recorder"] = {"output": str(cfg.out / MCAP_NAME), "scenario_file": scnp, "executor": cfg.executor}
     for node, extra in cfg.extra.items():
         out[f"{ns}/{node}"].update(extra)
     return {k: {"ros__parameters": v} for k, v in out.items()}
@@ -143,6 +149,8 @@ def start_children(cfg: RunConfig, params_file: Path, env: dict[str, str]) -> li
         extra += ["--params-file", str(f)]
     groups = ([("stack", "svea_sim.nodes.composed")] if cfg.composed else
               [(n, NODE_MODULES[n]) for n in ("torque_controller", "impedance_controller", "plant")])
+    if cfg.mcap:
+        groups = [("recorder", NODE_MODULES["recorder"])] + groups
     children = []
     for name, module in groups:
         log = cfg.out / f"{name}.log"
@@ -346,7 +354,9 @@ def run(cfg: RunConfig, log=print) -> dict[str, Any]:
         time.sleep(0.2)
     finally:
         wall = time.monotonic() - wall0
-        codes = stop_children(children)
+        stack = [c for c in children if c.name != "recorder"]
+        codes = stop_children(stack)  # the recorder last, so that it sees the stack's final messages
+        codes.update(stop_children([c for c in children if c.name == "recorder"]))
         stop.set()
         th.join(timeout=2.0)
         for nd in nodes:
@@ -364,6 +374,10 @@ def run(cfg: RunConfig, log=print) -> dict[str, Any]:
         "cpu_percent": {c.name: 100.0 * c.cpu_s / wall if wall > 0 else math.nan for c in children},
         "nodes": summaries, "recorded_cycles": int(res.t.size),
     }
+    rec = summaries.get(f"{cfg.namespace.rstrip('/')}/recorder")
+    if rec is not None:
+        summary["mcap"] = {"files": rec.get("files", []), "messages": rec.get("messages", 0),
+                           "per_topic": rec.get("per_topic", {}), "error": rec.get("error", "")}
     summary["gaps"] = observer.rec.gaps(res.t.size)
     if res.t.size and scen.duration - scen.last_step_time >= 0.5:
         v = collision_verdict(res, scen.last_step_time)
@@ -412,6 +426,10 @@ def format_summary(s: dict[str, Any]) -> str:
     if "stable_after_collision" in s:
         lines.append(f"scenario: {'stable' if s['stable_after_collision'] else 'NOT stable'} after the collision, "
                      f"saturated {100 * s['saturation_fraction_after_collision']:.1f} % after it")
+    m = s.get("mcap")
+    if m is not None:
+        lines.append(f"recording: {', '.join(m['files']) or 'none'} ({m['messages']} messages)"
+                     + (f"; ERROR: {m['error']}" if m["error"] else ""))
     lines.append("shutdown: " + ", ".join(f"{k} exit {v}" for k, v in s["exit_codes"].items()))
     return "\n".join(lines)
 
@@ -432,10 +450,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--rt-priority", type=int, default=0, help="SCHED_FIFO priority of the plant's cycle thread")
     p.add_argument("--cpu", type=int, action="append", default=[], help="pin the plant's cycle thread (repeatable)")
     p.add_argument("--no-record", action="store_true", help="observe timing only (lighter)")
+    p.add_argument("--no-mcap", action="store_true", help="do not start the MCAP recorder")
     a = p.parse_args(argv)
     cfg = RunConfig(mode=a.mode, rate_hz=a.rate, system=a.system, controller=a.controller, scenario=a.scenario,
                     duration=a.duration, composed=a.composed or a.direct, direct=a.direct, executor=a.executor, out=Path(a.out),
-                    params_files=a.params_file, record=not a.no_record, rt_priority=a.rt_priority,
+                    params_files=a.params_file, record=not a.no_record, mcap=not a.no_mcap, rt_priority=a.rt_priority,
                     cpu_affinity=a.cpu)
     try:
         s = run(cfg)

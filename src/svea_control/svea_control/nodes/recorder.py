@@ -1,0 +1,260 @@
+"""``recorder``: every stack topic to a rosbag2-compatible MCAP file, in its own process.
+
+Messages arrive as raw CDR bytes (``raw=True`` subscriptions) and go to the file
+as they are: no decode or re-encode on the hot path.  The file carries, besides
+the topics (``/parameter_events`` among them: every parameter change as it
+happens), metadata records ``svea.run`` (package, version, host, domain, start),
+``svea.scenario`` (the scenario YAML, if given) and ``parameters:<node>`` (all
+parameters of each stack node, read through its parameter services when it
+appears).  Chunks are flushed every ``flush_period`` seconds, so a killed recorder
+loses at most that much (``svea-mcap recover`` rebuilds the index).
+
+A path that cannot be written, or a full disk, is reported on ``/diagnostics``
+(ERROR, with the path and the reason) and counted; the node keeps running, and the
+control loop never waits for it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Sequence
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.msg import ParameterEvent
+from rcl_interfaces.srv import GetParameters, ListParameters
+from rclpy.node import Node
+from rclpy.parameter import parameter_value_to_python
+from rclpy.qos import QoSProfile, DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from svea_msgs_py import qos, topics
+
+from ..recording.qos_yaml import OfferedQos, offered_qos_yaml
+from ..recording.writer import McapRunWriter, RecordingError, Topic, WriterOptions
+from .common import declare, diagnostics_msg, main_for, print_summary, status
+
+VERSION = "0.1.0"
+
+PARAMETER_EVENTS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                                  reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+#: topic (relative to the namespace unless absolute) -> (ROS type, message class, reader QoS)
+STACK_TOPICS: dict[str, tuple[str, Any, QoSProfile]] = {
+    topics.JOINT_STATES: ("sensor_msgs/msg/JointState", JointState, qos.RECORD),
+    topics.MOTOR_STATES: ("sensor_msgs/msg/JointState", JointState, qos.RECORD),
+    topics.TAU_D: ("sensor_msgs/msg/JointState", JointState, qos.RECORD),
+    topics.MOTOR_TORQUE_CMD: ("sensor_msgs/msg/JointState", JointState, qos.RECORD),
+    topics.Q_D: ("sensor_msgs/msg/JointState", JointState, qos.SETPOINT),
+    topics.TAU_EXT: ("sensor_msgs/msg/JointState", JointState, qos.SETPOINT),
+    topics.DIAGNOSTICS: ("diagnostic_msgs/msg/DiagnosticArray", DiagnosticArray, qos.DIAGNOSTICS),
+    "/parameter_events": ("rcl_interfaces/msg/ParameterEvent", ParameterEvent, PARAMETER_EVENTS_QOS),
+    topics.CLOCK: ("rosgraph_msgs/msg/Clock", Clock, QoSProfile(depth=1000)),
+}
+
+
+def default_output(directory: str | Path = "runs/record") -> Path:
+    return Path(directory) / f"svea_{datetime.now(timezone.utc).strftime('%Y%m%dT%H%M%SZ')}.mcap"
+
+
+def _offered(info: Any) -> OfferedQos:
+    q = info.qos_profile
+    return OfferedQos(history=q.history.name, depth=int(q.depth), reliability=q.reliability.name,
+                      durability=q.durability.name, liveliness=q.liveliness.name,
+                      deadline_ns=int(q.deadline.nanoseconds), lifespan_ns=int(q.lifespan.nanoseconds),
+                      liveliness_lease_duration_ns=int(q.liveliness_lease_duration.nanoseconds),
+                      avoid_ros_namespace_conventions=bool(q.avoid_ros_namespace_conventions))
+
+
+class RecorderNode(Node):
+    """Raw subscriptions to the stack topics, written to MCAP by :class:`McapRunWriter`."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        kwargs.setdefault("namespace", topics.NAMESPACE)
+        super().__init__(topics.RECORDER, **kwargs)
+        declare(self, "output", "", "MCAP file, or a directory for svea_<UTC time>.mcap ('': runs/record/)",
+                read_only=True)
+        declare(self, "topics", list(STACK_TOPICS), "topics to record (relative to the namespace unless "
+                "absolute); each must be one of the stack topics", read_only=True)
+        declare(self, "compression", "zstd", "chunk compression: zstd, lz4 or none", read_only=True)
+        declare(self, "chunk_size_kb", 1024, "chunk size before compression [KiB]", lo=1, hi=1 << 20,
+                integer=True, read_only=True)
+        declare(self, "flush_period", 0.1, "close and write the open chunk this often [s] (what a kill loses)",
+                lo=0.001, hi=60.0, read_only=True)
+        declare(self, "rotate_size_mb", 0.0, "start a new file past this size [MB] (0: never)", lo=0.0,
+                read_only=True)
+        declare(self, "rotate_duration", 0.0, "start a new file after this many seconds (0: never)", lo=0.0,
+                read_only=True)
+        declare(self, "scenario_file", "", "scenario YAML stored in the file as metadata (optional)",
+                read_only=True)
+        declare(self, "executor", "events", "executor: events or single", read_only=True)
+        g = {p: self.get_parameter(p).value for p in ("output", "topics", "compression", "chunk_size_kb",
+                                                        "flush_period", "rotate_size_mb", "rotate_duration",
+                                                        "scenario_file")}
+        unknown = [t for t in g["topics"] if t not in STACK_TOPICS]
+        if unknown:
+            raise ValueError(f"topics: not stack topics: {unknown} (known: {', '.join(STACK_TOPICS)})")
+        out = Path(g["output"]) if g["output"] else default_output()
+        if out.suffix != ".mcap":
+            out = default_output(out)
+        self.counts = {"messages": 0, "dropped_not_recording": 0, "write_errors": 0, "parameter_snapshots": 0}
+        self.error = ""
+        self._metadata: dict[str, dict[str, str]] = {"svea.run": self._run_metadata()}
+        if g["scenario_file"]:
+            self._metadata["svea.scenario"] = self._scenario_metadata(g["scenario_file"])
+        opts = WriterOptions(compression=g["compression"], chunk_size=int(g["chunk_size_kb"]) * 1024,
+                             flush_period=float(g["flush_period"]),
+                             rotate_bytes=int(float(g["rotate_size_mb"]) * 1e6),
+                             rotate_seconds=float(g["rotate_duration"]), metadata=self._metadata)
+        self.output = out
+        self.writer: McapRunWriter | None = None
+        try:
+            self.writer = McapRunWriter(out, opts)
+        except RecordingError as exc:
+            self._fail(exc)
+        self._fqn: dict[str, str] = {}
+        self._subs = []
+        for t in g["topics"]:
+            type_name, cls, q = STACK_TOPICS[t]
+            name = topics.fqn(t, self.get_namespace())
+            self._fqn[t] = name
+            self._subs.append(self.create_subscription(cls, name, self._callback(name, type_name), q, raw=True))
+        self._snapshotted: set[str] = set()
+        self._pending: set[str] = set()
+        self._param_clients: dict[str, tuple[Any, Any]] = {}
+        self.create_timer(0.5, self._snapshot_parameters)
+        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self.get_logger().info(f"recording {len(self._subs)} topics to {out}" if self.writer else
+                               f"NOT recording: {self.error}")
+
+    # -- metadata ----------------------------------------------------------------------------
+    def _run_metadata(self) -> dict[str, str]:
+        return {"package": "svea_control", "version": VERSION, "host": socket.gethostname(),
+                "ros_domain_id": os.environ.get("ROS_DOMAIN_ID", ""), "namespace": self.get_namespace(),
+                "started_utc": datetime.now(timezone.utc).isoformat(), "started_unix_ns": str(time.time_ns())}
+
+    def _scenario_metadata(self, f: str) -> dict[str, str]:
+        from ..core.config import resolve_config
+        path = resolve_config(f, "scenarios")
+        return {"file": str(path), "yaml": Path(path).read_text()}
+
+    def _add_metadata(self, name: str, data: dict[str, str]) -> None:
+        self._metadata[name] = data  # repeated at the start of a rotated file
+        if self.writer is not None:
+            try:
+                self.writer.add_metadata(name, data)
+            except RecordingError as exc:
+                self._fail(exc)
+
+    def _snapshot_parameters(self) -> None:
+        """Read all parameters of every node in the namespace once, when it appears
+        (its list_parameters / get_parameters services, as ``ros2 param dump`` does)."""
+        ns = self.get_namespace().rstrip("/") or "/"
+        for name, node_ns in self.get_node_names_and_namespaces():
+            fqn = f"{node_ns.rstrip('/')}/{name}"
+            if node_ns != ns or fqn == self.get_fully_qualified_name() or fqn in self._snapshotted:
+                continue
+            if fqn not in self._param_clients:
+                self._param_clients[fqn] = (self.create_client(ListParameters, f"{fqn}/list_parameters"),
+                                      self.create_client(GetParameters, f"{fqn}/get_parameters"))
+            lst, get = self._param_clients[fqn]
+            if fqn in self._pending or not (lst.service_is_ready() and get.service_is_ready()):
+                continue
+            self._pending.add(fqn)
+            lst.call_async(ListParameters.Request()).add_done_callback(lambda f, fqn=fqn: self._on_list(fqn, f))
+
+    def _on_list(self, fqn: str, fut: Any) -> None:
+        res = fut.result()
+        if res is None:
+            self._pending.discard(fqn)
+            return
+        names = list(res.result.names)
+        req = GetParameters.Request()
+        req.names = names
+        self._param_clients[fqn][1].call_async(req).add_done_callback(lambda f: self._on_get(fqn, names, f))
+
+    def _on_get(self, fqn: str, names: list[str], fut: Any) -> None:
+        self._pending.discard(fqn)
+        res = fut.result()
+        if res is None:
+            return
+        values = {n: json.dumps(parameter_value_to_python(v)) for n, v in zip(names, res.values)}
+        self._add_metadata(f"parameters:{fqn}", values)
+        self._snapshotted.add(fqn)
+        self.counts["parameter_snapshots"] += 1
+        for c in self._param_clients.pop(fqn, ()):
+            self.destroy_client(c)
+
+    # -- hot path ------------------------------------------------------------------------------
+    def _callback(self, name: str, type_name: str):
+        registered = False
+
+        def cb(data: bytes) -> None:
+            nonlocal registered
+            w = self.writer
+            if w is None:
+                self.counts["dropped_not_recording"] += 1
+                return
+            try:
+                if not registered:
+                    infos = self.get_publishers_info_by_topic(name)
+                    w.add_topic(Topic(name, type_name, offered_qos_yaml([_offered(i) for i in infos])))
+                    registered = True
+                w.write(name, data, time.time_ns())
+                self.counts["messages"] += 1
+            except RecordingError as exc:
+                self._fail(exc)
+        return cb
+
+    def _fail(self, exc: RecordingError) -> None:
+        self.counts["write_errors"] += 1
+        self.error = str(exc)
+        self.get_logger().error(f"recording stopped: {exc} (the stack keeps running)")
+        w, self.writer = self.writer, None
+        if w is not None:
+            try:
+                w.close()
+            except RecordingError:
+                pass
+
+    # -- diagnostics and shutdown -------------------------------------------------------------------
+    def diagnostics(self) -> DiagnosticStatus:
+        w = self.writer
+        vals: dict[str, Any] = {"file": str(w.path) if w else str(self.output), "error": self.error,
+                                **self.counts}
+        if w is not None:
+            vals.update({"files": len(w.files), "bytes": w.bytes_written, "flushes": w.flushes,
+                         **{f"count:{t}": c for t, c in w.counts.items()}})
+        level = DiagnosticStatus.OK if w is not None else DiagnosticStatus.ERROR
+        return status(self, level, "recording" if w is not None else f"not recording: {self.error}", vals)
+
+    def _publish_diagnostics(self) -> None:
+        self.pub_diag.publish(diagnostics_msg(self, [self.diagnostics()]))
+
+    def close(self) -> None:
+        """Finish the file (summary, statistics, index) and print the final counts."""
+        w = self.writer
+        files: list[str] = []
+        per_topic: dict[str, int] = {}
+        if w is not None:
+            try:
+                w.close()
+            except RecordingError as exc:
+                self._fail(exc)
+            files = [str(f) for f in w.files]
+            per_topic = dict(w.counts)
+        print_summary(self, {**self.counts, "files": files, "per_topic": per_topic, "error": self.error})
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return main_for(RecorderNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
