@@ -20,6 +20,7 @@ setup(
         "console_scripts": [
             "svea-sim = svea_sim.cli:main",
             "svea-bringup = svea_sim.bringup:main",
+            "svea-analyze = svea_sim.analysis.cli:main",
             "plant = svea_sim.nodes.plant:main",
             "svea_stack = svea_sim.nodes.composed:main",
         ],

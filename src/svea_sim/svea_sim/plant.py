@@ -70,6 +70,13 @@ class Environment:
             f = np.minimum(f - self.damping * (qdot * self.side) * (pen > 0.0), 0.0)
         return f * self.side
 
+    def energy(self, q: np.ndarray) -> np.ndarray:
+        """Energy stored in the environment's spring (its damper only dissipates)."""
+        if self.bilateral:
+            return 0.5 * self.stiffness * (q - self.position) ** 2
+        pen = np.maximum((q - self.position) * self.side, 0.0)
+        return 0.5 * self.stiffness * pen ** 2
+
     def in_contact(self, q: np.ndarray) -> np.ndarray:
         return (q - self.position) * self.side > 0.0
 
