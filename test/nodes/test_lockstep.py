@@ -71,7 +71,7 @@ def check_reproduces(summary, sim, rec, raw_coverage, out: Path, cycles: int) ->
     assert summary["completed"], logs
     assert summary["clean_shutdown"], (summary["exit_codes"], logs)
     assert all(c == 0 for c in summary["exit_codes"].values()), summary["exit_codes"]
-    assert set(summary["exit_codes"]) == {"plant", "torque_controller", "impedance_controller"}
+    assert set(summary["exit_codes"]) == {"plant", "torque_controller", "impedance_controller", "recorder"}
     assert summary["recorded_cycles"] == cycles
     # every cycle arrived (the npz has gaps forward-filled, so coverage is checked on the raw record)
     assert raw_coverage["cycles"] == cycles

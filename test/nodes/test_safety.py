@@ -55,7 +55,8 @@ class Stack:
         self.procs, self.ros = procs, ros
         extra = {"impedance_controller": {"q_d": [-0.2]},            # hold away from the end stop ...
                  "plant": {"watchdog_cycles": WATCHDOG_CYCLES, **(plant_extra or {})}}
-        cfg = RunConfig(mode=mode, rate_hz=RATE, controller=str(controller_500hz(tmp_path)), extra=extra)
+        cfg = RunConfig(mode=mode, rate_hz=RATE, controller=str(controller_500hz(tmp_path)), extra=extra, mcap=False,
+                        scenario_driver=False)
         self.params = write_params(tmp_path / "params.yaml", node_parameters(cfg))
         # the plant holds its first state until joint_states has 3 readers: both controllers and us
         self.link = ros.collect(JointState, "joint_states", qos.RECORD)

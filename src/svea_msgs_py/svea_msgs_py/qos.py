@@ -4,8 +4,9 @@
   command / tau_d topics: reliable (lockstep needs every sample), keep-last 1 (a
   late sample is superseded by the next, never queued), volatile.
 * :data:`CONTROL_PUB` -- how those topics are *written*: the same but keep-last
-  100, so that a slower reader that wants every sample (a recorder) gets the
-  backlog retransmitted instead of losing what the writer already replaced.
+  1000 (a third of a second at 3 kHz), so that a slower reader that wants every
+  sample (the recorder, while it flushes a chunk or starts up) gets the backlog
+  retransmitted instead of losing what the writer already replaced.
 * :data:`RECORD` -- readers that must see every sample: reliable, keep-last 1000.
 * :data:`SETPOINT` -- timed set-points (``q_d``, ``tau_ext``): reliable,
   transient-local, depth 100, so that a schedule sent ahead of time reaches a node
@@ -20,7 +21,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 CONTROL = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
-CONTROL_PUB = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+CONTROL_PUB = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
 RECORD = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,

@@ -49,6 +49,9 @@ NODE_MODULES = {
     "recorder": "svea_control.nodes.recorder",
 }
 MCAP_NAME = "run.mcap"
+LINK_GRACE_S = 0.5
+"""Observer: seconds between its tau_d / motor_states readers matching and subscribing
+joint_states (which releases the lockstep plant)."""
 
 
 @dataclass
@@ -69,6 +72,7 @@ class RunConfig:
     lead: float = 0.5
     record: bool = True
     mcap: bool = True          # the recorder node writes out/run.mcap
+    scenario_driver: bool = True   # realtime: run() plays the scenario with a driver node (a joint_states reader)
     rt_priority: int = 0
     cpu_affinity: list[int] = field(default_factory=list)
     namespace: str = "/svea"
@@ -86,11 +90,13 @@ def node_parameters(cfg: RunConfig) -> dict[str, dict[str, Any]]:
     scen = load_scenario(scnp, system.n)
     duration = cfg.duration if cfg.duration is not None else scen.duration
     lock = cfg.mode == "lockstep"
+    driver = int(not lock and cfg.scenario_driver)
     common = {"system_file": sysp, "controller_file": ctlp, "executor": cfg.executor}
     plant = {"system_file": sysp, "executor": cfg.executor, "mode": cfg.mode, "rate_hz": float(cfg.rate_hz),
              "q0": scen.q0.tolist(), "duration": float(duration) if lock else 0.0,
              "scenario_file": scnp if lock else "",
-             "min_subscribers": 2 + int(cfg.record) + int(cfg.mcap)}
+             # every joint_states reader: both controllers, the observer, the recorder, the driver
+             "min_subscribers": 2 + int(cfg.record) + int(cfg.mcap) + driver}
     if cfg.rt_priority:
         plant["rt_priority"] = int(cfg.rt_priority)
     if cfg.cpu_affinity:
@@ -106,7 +112,7 @@ def node_parameters(cfg: RunConfig) -> dict[str, dict[str, Any]]:
             raise ConfigError("--direct", "the in-process data path needs the nodes composed (--composed)")
         for d in (plant, torque, imp):
             d["trigger"] = "direct"
-        plant["min_subscribers"] = int(cfg.record) + int(cfg.mcap)
+        plant["min_subscribers"] = int(cfg.record) + int(cfg.mcap) + driver
     ns = cfg.namespace.rstrip("/")
     out = {f"{ns}/plant": plant, f"{ns}/torque_controller": torque, f"{ns}/impedance_controller": imp}
     if cfg.mcap:
@@ -183,12 +189,16 @@ def node_summaries(children: Sequence[Child]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for c in children:
         try:
-            for line in c.log.read_text().splitlines():
-                if line.startswith(SUMMARY_TAG):
+            lines = c.log.read_text().splitlines()
+        except OSError:
+            continue
+        for line in lines:
+            if line.startswith(SUMMARY_TAG):
+                try:
                     d = json.loads(line[len(SUMMARY_TAG):])
-                    out[d.pop("node")] = d
-        except (OSError, json.JSONDecodeError):
-            pass
+                except json.JSONDecodeError:
+                    continue  # a line broken by other output: skip it, keep the rest
+                out[d.pop("node")] = d
     return out
 
 
@@ -235,10 +245,19 @@ def make_observer(cfg: RunConfig, n: int, cycles: int, t0_ns: list[int | None]):
                 self._motor_sub = self.create_subscription(JointState, topics.MOTOR_STATES, self._motor, q)
                 self._tau_d_sub = self.create_subscription(JointState, topics.TAU_D, self._tau_d, q)
                 self._link_sub = None
+                self._matched_at: float | None = None
                 self._gate = self.create_timer(0.02, self._subscribe_link)
 
         def _subscribe_link(self) -> None:
-            if self.count_publishers(topics.TAU_D) >= 1 and self.count_publishers(topics.MOTOR_STATES) >= 1:
+            # matched on our side; the writers match us a little later (discovery is not
+            # symmetric), and a volatile writer sends nothing it wrote before that: wait a grace period
+            if self._tau_d_sub.get_publisher_count() < 1 or self._motor_sub.get_publisher_count() < 1:
+                self._matched_at = None
+                return
+            now = time.monotonic()
+            if self._matched_at is None:
+                self._matched_at = now
+            if now - self._matched_at >= LINK_GRACE_S:
                 self._link_sub = self.create_subscription(JointState, topics.JOINT_STATES, self._link, qos.RECORD)
                 self._gate.cancel()
 

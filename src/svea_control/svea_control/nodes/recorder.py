@@ -36,6 +36,7 @@ from sensor_msgs.msg import JointState
 from svea_msgs_py import qos, topics
 
 from ..recording.qos_yaml import OfferedQos, offered_qos_yaml
+from ..recording.schema import ros2msg_schema, type_hash
 from ..recording.writer import McapRunWriter, RecordingError, Topic, WriterOptions
 from .common import declare, diagnostics_msg, main_for, print_summary, status
 
@@ -56,6 +57,11 @@ STACK_TOPICS: dict[str, tuple[str, Any, QoSProfile]] = {
     "/parameter_events": ("rcl_interfaces/msg/ParameterEvent", ParameterEvent, PARAMETER_EVENTS_QOS),
     topics.CLOCK: ("rosgraph_msgs/msg/Clock", Clock, QoSProfile(depth=1000)),
 }
+
+
+CYCLIC = (topics.MOTOR_STATES, topics.TAU_D, topics.MOTOR_TORQUE_CMD)
+GATE_GRACE_S = 0.5   # writers match a reader a little after the reader sees them
+GATE_MAX_S = 5.0     # without those writers (e.g. recording a bare plant), record anyway
 
 
 def default_output(directory: str | Path = "runs/record") -> Path:
@@ -118,12 +124,23 @@ class RecorderNode(Node):
         except RecordingError as exc:
             self._fail(exc)
         self._fqn: dict[str, str] = {}
-        self._subs = []
+        self._subs: list[Any] = []
+        self._sub_of: dict[str, Any] = {}
+        for t in g["topics"]:  # schema text and type hash now, not in the first message's callback
+            ros2msg_schema(STACK_TOPICS[t][0])
+            type_hash(STACK_TOPICS[t][0])
+        self._gated: list[str] = []
         for t in g["topics"]:
-            type_name, cls, q = STACK_TOPICS[t]
-            name = topics.fqn(t, self.get_namespace())
-            self._fqn[t] = name
-            self._subs.append(self.create_subscription(cls, name, self._callback(name, type_name), q, raw=True))
+            if t == topics.JOINT_STATES:
+                self._gated.append(t)
+            else:
+                self._subscribe(t)
+        # joint_states (which releases the plant's first cycle) once the other cyclic topics'
+        # writers have matched us, so that nothing of a lockstep run is missed; at most GATE_MAX_S
+        self._cyclic = [s for t, s in self._sub_of.items() if t in CYCLIC]
+        self._gate_t0 = time.monotonic()
+        self._matched_at: float | None = None
+        self._gate = self.create_timer(0.02, self._open_gate) if self._gated else None
         self._snapshotted: set[str] = set()
         self._pending: set[str] = set()
         self._param_clients: dict[str, tuple[Any, Any]] = {}
@@ -132,6 +149,29 @@ class RecorderNode(Node):
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(f"recording {len(self._subs)} topics to {out}" if self.writer else
                                f"NOT recording: {self.error}")
+
+    def _subscribe(self, t: str) -> None:
+        type_name, cls, q = STACK_TOPICS[t]
+        name = topics.fqn(t, self.get_namespace())
+        self._fqn[t] = name
+        sub = self.create_subscription(cls, name, self._callback(name, type_name), q, raw=True)
+        self._subs.append(sub)
+        self._sub_of[t] = sub
+
+    def _open_gate(self) -> None:
+        now = time.monotonic()
+        matched = all(s.get_publisher_count() >= 1 for s in self._cyclic)
+        if matched and self._matched_at is None:
+            self._matched_at = now
+        if not matched:
+            self._matched_at = None
+        if (self._matched_at is not None and now - self._matched_at >= GATE_GRACE_S) or \
+                now - self._gate_t0 >= GATE_MAX_S:
+            for t in self._gated:
+                self._subscribe(t)
+            self._gated = []
+            assert self._gate is not None
+            self._gate.cancel()
 
     # -- metadata ----------------------------------------------------------------------------
     def _run_metadata(self) -> dict[str, str]:

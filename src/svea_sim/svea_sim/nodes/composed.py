@@ -31,7 +31,9 @@ def main(args: Sequence[str] | None = None) -> int:
         plant.attach(impedance, torque)
         plant.start_direct()
     executor = nodes[0].get_parameter("executor").value
-    return spin_nodes(nodes, executor)
+    # closed in this order at shutdown: the plant first, so that its cycle thread has
+    # stopped calling the controllers before they are destroyed
+    return spin_nodes([plant, torque, impedance], executor)
 
 
 if __name__ == "__main__":

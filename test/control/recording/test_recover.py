@@ -1,0 +1,56 @@
+"""Recovery of truncated files: every complete record is kept, the output is a
+finished file that independent readers open."""
+
+from __future__ import annotations
+
+import pytest
+from rosbags.highlevel import AnyReader
+
+from svea_control.recording.recover import RecoveryError, recover
+from svea_control.recording.writer import McapRunWriter, Topic, WriterOptions
+
+from conftest import JS, joint_state_bytes
+
+
+@pytest.fixture
+def full_file(tmp_path):
+    f = tmp_path / "full.mcap"
+    clock = iter(range(10**9))
+    with McapRunWriter(f, WriterOptions(flush_period=50.0, metadata={"svea.run": {"v": "1"}}),
+                       clock=lambda: next(clock)) as w:  # flush every 50 clock calls = 50 messages
+        w.add_topic(Topic("/svea/joint_states", JS, "[]"))
+        for k in range(2000):
+            w.write("/svea/joint_states", joint_state_bytes(k), 10 * k)
+    return f
+
+
+def test_complete_file_is_copied_whole(tmp_path, full_file) -> None:
+    rep = recover(full_file, tmp_path / "out.mcap")
+    assert rep.complete and rep.messages == 2000 and rep.metadata == 1
+    with AnyReader([tmp_path / "out.mcap"]) as r:
+        assert [c.msgcount for c in r.connections] == [2000]
+
+
+def test_truncation_anywhere_keeps_a_prefix(tmp_path, full_file) -> None:
+    data = full_file.read_bytes()
+    last = -1
+    for frac in (0.2, 0.4, 0.6, 0.8, 0.95):
+        cut = tmp_path / f"cut_{frac}.mcap"
+        cut.write_bytes(data[: int(len(data) * frac)])
+        rep = recover(cut, tmp_path / f"out_{frac}.mcap")
+        assert not rep.complete and rep.stopped_at
+        assert rep.messages >= last and rep.messages % 50 == 0  # whole flushed chunks only
+        last = rep.messages
+        with AnyReader([tmp_path / f"out_{frac}.mcap"]) as r:
+            msgs = [r.deserialize(raw, c.msgtype) for c, _, raw in r.messages()]
+        assert [m.header.stamp.nanosec for m in msgs] == [(k * 333_333) % 10**9 for k in range(rep.messages)]
+    assert last > 0
+
+
+def test_not_mcap_is_refused(tmp_path) -> None:
+    f = tmp_path / "x.mcap"
+    f.write_bytes(b"hello world, not an mcap file at all")
+    with pytest.raises(RecoveryError, match="no MCAP header"):
+        recover(f, tmp_path / "y.mcap")
+    with pytest.raises(RecoveryError, match="different file"):
+        recover(f, f)

@@ -1,0 +1,133 @@
+"""McapRunWriter: files that rosbags and mcap-ros2-support read back with every
+topic, type, count and value; periodic flush, rotation, and clear errors."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+
+from svea_control.recording.recover import recover
+from svea_control.recording.writer import McapRunWriter, RecordingError, Topic, WriterOptions
+
+
+class FakeClock:
+    def __init__(self) -> None:
+        self.t = 0.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def write_run(path: Path, topics: list[Topic], js_bytes, n_msgs: int, options: WriterOptions | None = None,
+              clock: FakeClock | None = None, close: bool = True) -> McapRunWriter:
+    clock = clock or FakeClock()
+    w = McapRunWriter(path, options or WriterOptions(metadata={"svea.run": {"version": "test"}}), clock=clock)
+    for t in topics:
+        w.add_topic(t)
+    for k in range(n_msgs):
+        clock.t = k * 0.001
+        for t in topics:
+            w.write(t.name, js_bytes(k), log_time_ns=1_000_000 * k + 1)
+    if close:
+        w.close()
+    return w
+
+
+def test_rosbags_reads_every_topic_type_count_and_value(tmp_path, topics, js_bytes) -> None:
+    f = tmp_path / "run.mcap"
+    write_run(f, topics, js_bytes, 500)
+    with AnyReader([f]) as r:
+        got = {c.topic: (c.msgtype, c.msgcount) for c in r.connections}
+        assert got == {t.name: (t.type, 500) for t in topics}
+        conn = [c for c in r.connections if c.topic == "/svea/tau_d"]
+        msgs = [r.deserialize(raw, c.msgtype) for c, _, raw in r.messages(connections=conn)]
+    assert [m.header.stamp.nanosec for m in msgs[:3]] == [0, 333_333, 666_666]
+    assert msgs[42].position[0] == pytest.approx(0.042) and msgs[42].effort[0] == 0.0
+    assert list(msgs[10].name) == ["joint1"]
+
+
+def test_mcap_ros2_decoder_and_metadata(tmp_path, topics, js_bytes) -> None:
+    f = tmp_path / "run.mcap"
+    write_run(f, topics, js_bytes, 50)
+    with open(f, "rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        assert summary.statistics.message_count == 100
+        n = sum(1 for _ in reader.iter_decoded_messages(topics=["/svea/joint_states"]))
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+        channels = {c.topic: c for c in summary.channels.values()}
+    assert n == 50
+    assert meta["svea.run"] == {"version": "test"}
+    assert summary.schemas[channels["/svea/tau_d"].schema_id].encoding == "ros2msg"
+    assert channels["/svea/tau_d"].message_encoding == "cdr"
+    assert channels["/svea/tau_d"].metadata["topic_type_hash"].startswith("RIHS01_")
+    assert "offered_qos_profiles" in channels["/svea/tau_d"].metadata
+
+
+def test_flush_period_bounds_what_a_kill_loses(tmp_path, topics, js_bytes) -> None:
+    """The file as it is on disk mid-run (never closed: what SIGKILL leaves) keeps
+    everything written up to the last flush, 0.1 s of fake time apart."""
+    f = tmp_path / "run.mcap"
+    clock = FakeClock()
+    w = write_run(f, topics, js_bytes, 1234, WriterOptions(flush_period=0.1), clock, close=False)
+    killed = tmp_path / "killed.mcap"
+    killed.write_bytes(f.read_bytes())  # the writer is still open: this is the file a kill leaves
+    rep = recover(killed, tmp_path / "fixed.mcap")
+    per = rep.per_topic["/svea/joint_states"]
+    # at most one flush period (100 messages at 1 ms) plus the message that triggers it is lost
+    assert 0 < 1234 - per <= 0.1 / 0.001 + 1
+    assert not rep.complete
+    w.close()
+
+
+def test_rotation_by_size_gives_complete_files(tmp_path, topics, js_bytes) -> None:
+    f = tmp_path / "run.mcap"
+    w = write_run(f, topics, js_bytes, 3000, WriterOptions(flush_period=0.01, rotate_bytes=20_000,
+                                                           metadata={"svea.run": {"v": "1"}}))
+    assert len(w.files) >= 3
+    assert w.files[1].name == "run_001.mcap"
+    total = 0
+    for p in w.files:
+        with AnyReader([p]) as r:
+            assert {c.topic for c in r.connections} == {t.name for t in topics}
+            total += sum(c.msgcount for c in r.connections if c.topic == "/svea/joint_states")
+        with open(p, "rb") as fh:
+            assert {m.name for m in make_reader(fh).iter_metadata()} == {"svea.run"}
+    assert total == 3000
+
+
+def test_unwritable_path_names_the_file(tmp_path) -> None:
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    target = ro / "sub" / "run.mcap"
+    try:
+        if os.access(ro, os.W_OK):  # root ignores the mode bits: use a path under a regular file
+            target = tmp_path / "a_file" / "run.mcap"
+            (tmp_path / "a_file").write_text("x")
+        with pytest.raises(RecordingError, match=r"cannot record to .*run\.mcap"):
+            McapRunWriter(target)
+    finally:
+        ro.chmod(0o700)
+
+
+def test_disk_full_is_a_recording_error(tmp_path, topics, js_bytes) -> None:
+    full = tmp_path / "full.mcap"
+    full.symlink_to("/dev/full")
+    w = McapRunWriter(full, WriterOptions(flush_period=0.0))
+    w.add_topic(topics[0])
+    with pytest.raises(RecordingError, match="No space left"):
+        for k in range(100):
+            w.write(topics[0].name, js_bytes(k), k)
+
+
+def test_bad_options_are_refused() -> None:
+    with pytest.raises(ValueError, match="compression"):
+        WriterOptions(compression="gzip")
+    with pytest.raises(ValueError, match="flush_period"):
+        WriterOptions(flush_period=-1.0)
