@@ -4,7 +4,7 @@
 #   make test    venv + deps + our packages, then pytest on test/
 #   make demo    the ROS graph runs the main scenario, then the offline comparison (runs/demo)
 #   make build   colcon build of src/ into build/ install/ log/
-#   make bench   bench/sweep_speed.py and bench/loop_latency.py
+#   make bench   bench/sweep_speed.py, loop_latency.py, recorder_throughput.py
 #   make clean   remove build/ install/ log/ runs/ and the stamps (keeps .venv)
 
 PYTHON ?= python3
@@ -62,8 +62,9 @@ test: bootstrap
 	$(VPY) -m pytest -q test
 
 # The main job: the ROS graph (plant, torque_controller, impedance_controller as
-# separate processes, realtime) plays the main scenario, then the offline
-# simulator runs the SvEA/SEA comparison of Sec. V-B. 1 kHz by default: the
+# separate processes, realtime, the recorder writing run.mcap) plays the main
+# scenario, svea-analyze reports on the recording, then the offline simulator
+# runs the SvEA/SEA comparison of Sec. V-B. 1 kHz by default: the
 # paper's 3 kHz is out of reach across processes on a 2-core VM (README,
 # "How fast the loop closes"); e.g. make demo DEMO_RATE=3000
 # DEMO_CONTROLLER=sim_svea_tc_df DEMO_ARGS=--direct, or DEMO_ARGS="--mode lockstep".
@@ -72,6 +73,8 @@ DEMO_CONTROLLER ?= sim_svea_tc_df_1khz
 DEMO_ARGS       ?=
 demo: bootstrap
 	$(VENV)/bin/svea-bringup --rate $(DEMO_RATE) --controller $(DEMO_CONTROLLER) --out runs/demo/graph $(DEMO_ARGS)
+	$(VENV)/bin/svea-analyze runs/demo/graph/run.mcap --plots runs/demo/graph/analysis \
+		--report runs/demo/graph/analysis/report.md --json runs/demo/graph/analysis/metrics.json
 	$(VENV)/bin/svea-sim demo --out runs/demo/offline
 
 # The robot-PC path: colcon from the venv (its python builds and runs the
@@ -82,6 +85,7 @@ build: $(VENV)/.deps-stamp
 bench: bootstrap
 	$(VPY) bench/sweep_speed.py
 	$(VPY) bench/loop_latency.py
+	$(VPY) bench/recorder_throughput.py
 
 clean:
 	rm -rf build install log runs $(VENV)/.deps-stamp $(VENV)/.pkgs-stamp

@@ -1,44 +1,71 @@
 """The ideal impedance: the link under law (6) with perfect torque tracking
 (tau_j = tau_d), driven by the recorded q_d and tau_ext, against the same
-environment:  M qddot = tau_d(q, qdot, q_d) + tau_ext + tau_env(q, qdot) - D_l qdot."""
+environment:  M qddot = tau_d(q, qdot, q_d) + tau_ext + tau_env(q, qdot) - D_l qdot.
+
+Gravity, when modelled, is compensated exactly by (6) and cancels, so the loop is
+linear in each contact regime (free, or in contact with the end-stop spring and
+damper): each row is advanced with the exact zero-order-hold discretisation of the
+regime the row starts in (q_d, tau_ext held over the row).  A contact that begins
+or ends inside a row is taken at the next row (3 kHz: 0.33 ms)."""
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import expm
 
-from svea_control.core import make_gravity
 from svea_control.core.impedance import ImpedanceController
 from svea_control.core.params import ImpedanceGains
 
 from ..plant import PlantParams
 
 
+def _zoh(M: float, k: float, d: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Phi, Gamma of x' = [[0, 1], [-k/M, -d/M]] x + [0, 1/M] u over dt (exact)."""
+    F = np.zeros((3, 3))
+    F[0, 1] = 1.0
+    F[1, 0], F[1, 1], F[1, 2] = -k / M, -d / M, 1.0 / M
+    E = expm(F * dt)
+    return E[:2, :2], E[:2, 2]
+
+
 def ideal_impedance_response(t: np.ndarray, q0: np.ndarray, qdot0: np.ndarray, q_d: np.ndarray,
                              tau_ext: np.ndarray, gains: ImpedanceGains, plant: PlantParams,
-                             gravity_cfg: dict | None = None, substeps: int = 8) -> tuple[np.ndarray, np.ndarray]:
-    """q, qdot of the ideal closed loop at the rows of ``t`` (q_d, tau_ext held over
-    each row's period; RK4 with ``substeps`` per period).  Gravity, when modelled,
-    is compensated exactly by (6) and so cancels."""
-    law = ImpedanceController(gains, make_gravity(gravity_cfg) if gravity_cfg else None)
-    env, M, D_l = plant.environment, plant.M, plant.D_l
-    K = t.size
-    q, qd = np.empty((K, q0.size)), np.empty((K, q0.size))
-    x = np.array([q0, qdot0], dtype=float)
-
-    def f(x: np.ndarray, qdes: np.ndarray, te: np.ndarray) -> np.ndarray:
-        # tau_j = tau_d = tau_pd + tau_g, and the link feels -tau_g: the PD part remains
-        tau = law.tau_pd(x[0], x[1], qdes) + te + env.torque(x[0], x[1]) - D_l * x[1]
-        return np.array([x[1], tau / M])
-
+                             gravity_cfg: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """q, qdot of the ideal closed loop at the rows of ``t`` (uniformly spaced)."""
+    law = ImpedanceController(gains)  # the PD part of (6); tau_g cancels against gravity
+    env = plant.environment
+    n, K = q0.size, t.size
+    dt = float(np.median(np.diff(t))) if K > 1 else 0.0
+    # stiffness and damping of law (6) in the state equation, via the law itself
+    one = np.ones(n)
+    Kp = law.tau_pd(-one, np.zeros(n), np.zeros(n))   # K_p (q_d - q) at q = -1, q_d = 0
+    Kd = -law.tau_pd(np.zeros(n), one, np.zeros(n))   # -(-K_d qdot) at qdot = 1
+    M, D_l = plant.M, plant.D_l
+    regimes = []
+    for contact in (False, True):
+        phis, gams = [], []
+        for j in range(n):
+            k = Kp[j] + (env.stiffness[j] if contact else 0.0)
+            d = Kd[j] + D_l[j] + (env.damping[j] if contact else 0.0)
+            P, G = _zoh(float(M[j]), float(k), float(d), dt)
+            phis.append(P)
+            gams.append(G)
+        regimes.append((np.array(phis), np.array(gams)))  # (n, 2, 2), (n, 2)
+    q, qd = np.empty((K, n)), np.empty((K, n))
+    x0, x1 = np.array(q0, dtype=float), np.array(qdot0, dtype=float)
+    pos = env.position
     for i in range(K):
-        q[i], qd[i] = x
+        q[i], qd[i] = x0, x1
         if i + 1 == K:
             break
-        h = (t[i + 1] - t[i]) / substeps
-        for _ in range(substeps):
-            k1 = f(x, q_d[i], tau_ext[i])
-            k2 = f(x + 0.5 * h * k1, q_d[i], tau_ext[i])
-            k3 = f(x + 0.5 * h * k2, q_d[i], tau_ext[i])
-            k4 = f(x + h * k3, q_d[i], tau_ext[i])
-            x = x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+        contact = env.bilateral or bool(np.any(env.in_contact(x0) & (env.stiffness > 0)))
+        (P, G) = regimes[1 if contact else 0]
+        c = env.in_contact(x0) | env.bilateral if contact else np.zeros(n, dtype=bool)
+        # input u = K_p q_d + tau_ext (+ k * position for a joint in contact)
+        u = Kp * q_d[i] + tau_ext[i] + np.where(c, env.stiffness * pos, 0.0)
+        if contact and not np.all(c):  # joints not in contact use the free regime
+            Pf, Gf = regimes[0]
+            P = np.where(c[:, None, None], P, Pf)
+            G = np.where(c[:, None], G, Gf)
+        x0, x1 = P[:, 0, 0] * x0 + P[:, 0, 1] * x1 + G[:, 0] * u, P[:, 1, 0] * x0 + P[:, 1, 1] * x1 + G[:, 1] * u
     return q, qd
