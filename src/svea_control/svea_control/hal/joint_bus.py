@@ -1,0 +1,289 @@
+"""The host side of the cyclic exchange with one joint over a python-can bus.
+
+Each cycle: :meth:`JointBus.send_cycle` sends the profile's sync frame (if it has
+one) and the cyclic host frames (the motor torque command, with a counter where the
+profile has one); :meth:`JointBus.receive_state` collects the device's state frames
+for that cycle until all have arrived or the deadline passes.  Everything that is
+not a clean state frame is counted and dropped, never raised: unknown IDs, wrong
+DLC, error frames (decoded: bus-off, error passive, restarted), frames of another
+cycle.  ENOBUFS on send is retried within the cycle budget.  Enabling runs the
+profile's handshake steps one cycle at a time (:class:`Handshake`).
+
+The joint is silent when no complete state arrived for ``silent_cycles`` cycles, or
+no heartbeat for the profile's ``heartbeat_timeout_ms``.
+"""
+
+from __future__ import annotations
+
+import errno
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import can
+
+from .codec import CodecError, decode, encode
+from .profile import CanProfile, Expectation, FrameSpec, HandshakeStep
+
+# SocketCAN error classes (linux/can/error.h), in the arbitration ID of an error frame
+CAN_ERR_CRTL = 0x004
+CAN_ERR_BUSOFF = 0x040
+CAN_ERR_RESTARTED = 0x100
+CAN_ERR_CRTL_RX_PASSIVE = 0x10
+CAN_ERR_CRTL_TX_PASSIVE = 0x20
+
+
+@dataclass
+class JointSample:
+    """One cycle's decoded state (SI units), the raw values of integer fields, and
+    the names of active faults."""
+
+    values: dict[str, float]
+    raw: dict[str, int]
+    faults: list[str]
+    received_at: float
+
+
+@dataclass
+class BusCounts:
+    frames_tx: int = 0
+    frames_rx: int = 0
+    unknown_id: int = 0
+    bad_dlc: int = 0
+    from_host_side: int = 0
+    error_frames: int = 0
+    bus_off: int = 0
+    error_passive: int = 0
+    restarted: int = 0
+    enobufs_retries: int = 0
+    tx_failed: int = 0
+    incomplete_cycles: int = 0
+    counter_mismatch: int = 0
+    clipped: int = 0
+    heartbeats: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        return dict(self.__dict__)
+
+
+class Handshake:
+    """Runs one handshake sequence (enable or disable), one step at a time: set the
+    step's host fields, then wait (cycles) until the device fields meet the step's
+    expectations or its timeout passes."""
+
+    def __init__(self, steps: tuple[HandshakeStep, ...], bus: "JointBus", clock: Callable[[], float]) -> None:
+        self.steps, self.bus, self.clock = steps, bus, clock
+        self.i = -1
+        self.error = ""
+        self.done = not steps
+        self._t0 = 0.0
+        self._advance()
+
+    def _advance(self) -> None:
+        self.i += 1
+        if self.i >= len(self.steps):
+            self.done = True
+            return
+        st = self.steps[self.i]
+        for fr, fl, v in st.set:
+            self.bus.set_host_field(fr, fl, v)
+        self._t0 = self.clock()
+
+    def update(self, sample: JointSample | None) -> None:
+        """Call once per cycle with the cycle's sample."""
+        if self.done or self.error:
+            return
+        st = self.steps[self.i]
+        if sample is not None and all(e.met(sample.raw.get(f"{e.frame}.{e.field}", -1)) for e in st.expect):
+            self._advance()
+            return
+        if (self.clock() - self._t0) * 1000.0 > st.timeout_ms:
+            want = ", ".join(f"{e.frame}.{e.field}" + (f" & 0x{e.mask:X}" if e.mask is not None else "")
+                             + f" == 0x{e.value:X}" for e in st.expect)
+            got = ", ".join(f"{e.frame}.{e.field} = 0x{(sample.raw.get(f'{e.frame}.{e.field}', 0) if sample else 0):X}"
+                            for e in st.expect)
+            self.error = f"handshake step {self.i + 1}/{len(self.steps)} timed out after {st.timeout_ms:g} ms: " \
+                         f"expected {want}, got {got or 'nothing'}"
+
+
+@dataclass
+class _Cycle:
+    k: int
+    got: dict[str, dict[str, float]] = field(default_factory=dict)
+    raw: dict[str, int] = field(default_factory=dict)
+
+
+class JointBus:
+    """Host-side protocol of one joint on ``bus`` (see the module docstring)."""
+
+    def __init__(self, bus: can.BusABC, profile: CanProfile, *, silent_cycles: int = 10,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.bus, self.profile, self.clock = bus, profile, clock
+        self.counts = BusCounts()
+        self._by_id = profile.by_id()
+        self._device = {f.can_id for f in profile.sent_by("device")}
+        self._state_frames = {f.name for f in profile.cyclic_device_frames}
+        self._cyclic_host = [f for f in profile.sent_by("host") if f.trigger == "cycle" and f.fields]
+        self._host_values: dict[str, dict[str, float]] = {f.name: {} for f in profile.sent_by("host")}
+        self._cmd_frame, self._counter_in_cmd = self._command_frame()
+        self._counter_frames = [f.name for f in profile.cyclic_device_frames if any(x.name == "counter" for x in f.fields)]
+        self.k = 0
+        self._cycle = _Cycle(0)
+        self.silent_cycles = silent_cycles
+        self.missed_in_row = 0
+        self.last_heartbeat = clock()
+        self.bus_state = "active"           # active | error_passive | bus_off
+        self.last_raw: dict[str, int] = {}
+
+    def _command_frame(self) -> tuple[FrameSpec, bool]:
+        for f in self._cyclic_host:
+            if any(x.name == "tau_m" for x in f.fields):
+                return f, any(x.name == "counter" for x in f.fields)
+        raise ValueError(f"profile {self.profile.name}: no cyclic host frame with tau_m")
+
+    # -- sending -------------------------------------------------------------------------------
+    def set_host_field(self, frame: str, name: str, value: float) -> None:
+        """Set a host field; an event frame is sent at once, a cyclic one carries it from the next cycle."""
+        self._host_values[frame][name] = value
+        fr = self.profile.frame(frame)
+        if fr.trigger == "event":
+            self._send(fr, self._host_values[frame], deadline=self.clock() + 0.002)
+
+    def _send(self, fr: FrameSpec, values: dict[str, float], deadline: float) -> bool:
+        data, clipped = encode(fr, values)
+        self.counts.clipped += len(clipped)
+        msg = can.Message(arbitration_id=fr.can_id, data=data, is_extended_id=fr.extended, dlc=fr.dlc)
+        while True:
+            try:
+                self.bus.send(msg, timeout=max(0.0, deadline - self.clock()))
+                self.counts.frames_tx += 1
+                return True
+            except can.CanOperationError as exc:
+                if getattr(exc, "error_code", None) == errno.ENOBUFS and self.clock() < deadline:
+                    self.counts.enobufs_retries += 1
+                    time.sleep(50e-6)
+                    continue
+                self.counts.tx_failed += 1
+                return False
+            except can.CanError:
+                self.counts.tx_failed += 1
+                return False
+
+    def send_cycle(self, tau_m: float, budget_s: float) -> bool:
+        """Start cycle k+1: sync (if any), then every cyclic host frame (tau_m in the command)."""
+        self.k += 1
+        self._cycle = _Cycle(self.k)
+        deadline = self.clock() + budget_s
+        ok = True
+        sync = self.profile.sync_frame
+        if sync is not None:
+            ok &= self._send(sync, {}, deadline)
+        for fr in self._cyclic_host:
+            vals = dict(self._host_values[fr.name])
+            if fr is self._cmd_frame:
+                vals["tau_m"] = tau_m
+                if self._counter_in_cmd:
+                    vals["counter"] = self.k % 256
+            ok &= self._send(fr, vals, deadline)
+        return ok
+
+    # -- receiving -----------------------------------------------------------------------------
+    def _error_frame(self, msg: can.Message) -> None:
+        self.counts.error_frames += 1
+        cls = msg.arbitration_id
+        if cls & CAN_ERR_BUSOFF:
+            self.counts.bus_off += 1
+            self.bus_state = "bus_off"
+        if cls & CAN_ERR_CRTL and len(msg.data) > 1 and msg.data[1] & (CAN_ERR_CRTL_RX_PASSIVE |
+                                                                        CAN_ERR_CRTL_TX_PASSIVE):
+            self.counts.error_passive += 1
+            if self.bus_state != "bus_off":
+                self.bus_state = "error_passive"
+        if cls & CAN_ERR_RESTARTED:
+            self.counts.restarted += 1
+            self.bus_state = "active"
+
+    def _take(self, msg: can.Message) -> None:
+        if msg.is_error_frame:
+            self._error_frame(msg)
+            return
+        fr = self._by_id.get(msg.arbitration_id)
+        if fr is None:
+            self.counts.unknown_id += 1
+            return
+        if fr.sender != "device":
+            self.counts.from_host_side += 1  # our own frames echoed (or another host): ignored
+            return
+        try:
+            vals = decode(fr, bytes(msg.data))
+        except CodecError:
+            self.counts.bad_dlc += 1
+            return
+        self.counts.frames_rx += 1
+        for f in fr.fields:
+            if f.type != "float32":
+                self._cycle.raw[f"{fr.name}.{f.name}"] = int(round((vals[f.name] - f.offset) / f.scale))
+        if fr.trigger == "periodic":
+            self.counts.heartbeats += 1
+            self.last_heartbeat = self.clock()
+            return
+        if fr.name in self._state_frames:
+            self._cycle.got[fr.name] = vals
+
+    def receive_state(self, deadline: float) -> JointSample | None:
+        """The cycle's state once all state frames arrived (None at the deadline)."""
+        while len(self._cycle.got) < len(self._state_frames):
+            left = deadline - self.clock()
+            if left <= 0:
+                break
+            try:
+                msg = self.bus.recv(timeout=left)
+            except can.CanError:
+                self.counts.tx_failed += 0
+                msg = None
+            if msg is None:
+                break
+            self._take(msg)
+        if len(self._cycle.got) < len(self._state_frames):
+            self.counts.incomplete_cycles += 1
+            self.missed_in_row += 1
+            self.last_raw.update(self._cycle.raw)
+            return None
+        if self._counter_frames and self._counter_in_cmd:
+            # the state answers the sync of this cycle; the counter echoes the last command seen
+            c = [self._cycle.raw.get(f"{n}.counter") for n in self._counter_frames]
+            if any(x is not None and x != (self.k - 1) % 256 and x != self.k % 256 for x in c):
+                self.counts.counter_mismatch += 1
+        self.missed_in_row = 0
+        values: dict[str, float] = {}
+        for v in self._cycle.got.values():
+            values.update(v)
+        self.last_raw.update(self._cycle.raw)
+        faults = [f.name for f in self.profile.faults
+                  if f"{f.expect.frame}.{f.expect.field}" in self.last_raw
+                  and f.active(self.last_raw[f"{f.expect.frame}.{f.expect.field}"])]
+        return JointSample(values, dict(self.last_raw), faults, self.clock())
+
+    def drain(self) -> None:
+        """Take whatever is queued without waiting (between cycles)."""
+        while True:
+            msg = self.bus.recv(timeout=0.0)
+            if msg is None:
+                return
+            self._take(msg)
+
+    # -- liveness ------------------------------------------------------------------------------
+    def silent(self) -> str:
+        """'' while the joint answers; otherwise why it is considered dead."""
+        if self.missed_in_row >= self.silent_cycles:
+            return f"no complete state for {self.missed_in_row} cycles"
+        hb = self.profile.heartbeat_timeout_ms
+        if hb > 0 and (self.clock() - self.last_heartbeat) * 1000.0 > hb:
+            return f"no heartbeat for {(self.clock() - self.last_heartbeat) * 1000.0:.0f} ms (limit {hb:g} ms)"
+        if self.bus_state == "bus_off":
+            return "bus-off"
+        return ""
+
+    def expectation_met(self, e: Expectation) -> bool:
+        raw = self.last_raw.get(f"{e.frame}.{e.field}")
+        return raw is not None and e.met(raw)

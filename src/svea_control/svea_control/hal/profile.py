@@ -1,0 +1,313 @@
+"""CAN profiles: the frame map of a joint as data (``config/can/*.yaml``).
+
+A profile names each frame (CAN ID, which side sends it, when, DLC) and the byte
+layout of its fields (start byte, type, byte order, scaling to SI units:
+``physical = raw * scale + offset``).  Field names carry the meaning the HAL
+needs; the device side must provide ``q``, ``theta`` and ``tau_j`` (or
+``deflection``), may provide ``qdot``, ``thetadot``, ``status``/``fault`` words and a
+``counter``; the host side must provide ``tau_m``.  ``handshake`` lists the steps of
+enabling and disabling (set host fields, expect device fields); ``faults`` lists
+device field bits that mean a fault.  :func:`load_profile` validates everything
+and names the frame and field of any error.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+TYPES: dict[str, tuple[str, int]] = {"int8": ("b", 1), "uint8": ("B", 1), "int16": ("h", 2), "uint16": ("H", 2),
+                                     "int32": ("i", 4), "uint32": ("I", 4), "float32": ("f", 4)}
+SENDERS = ("host", "device")
+TRIGGERS = ("cycle", "sync", "event", "periodic")
+DEVICE_REQUIRED = ("q", "theta")
+TORQUE_FIELDS = ("tau_j", "deflection")
+
+
+class ProfileError(ValueError):
+    """An invalid profile; the message names the file, frame and field."""
+
+
+@dataclass(frozen=True)
+class FieldSpec:
+    name: str
+    start: int
+    type: str
+    scale: float = 1.0
+    offset: float = 0.0
+    byte_order: str = "little"
+    unit: str = ""
+
+    @property
+    def size(self) -> int:
+        return TYPES[self.type][1]
+
+    @property
+    def struct_code(self) -> str:
+        return ("<" if self.byte_order == "little" else ">") + TYPES[self.type][0]
+
+    @property
+    def raw_range(self) -> tuple[float, float]:
+        t = self.type
+        if t == "float32":
+            return -3.4e38, 3.4e38
+        bits = 8 * self.size
+        return (-(2 ** (bits - 1)), 2 ** (bits - 1) - 1) if t.startswith("int") else (0, 2 ** bits - 1)
+
+
+@dataclass(frozen=True)
+class FrameSpec:
+    name: str
+    can_id: int
+    sender: str
+    trigger: str
+    dlc: int
+    fields: tuple[FieldSpec, ...]
+    extended: bool = False
+    period_ms: float = 0.0
+
+    def field(self, name: str) -> FieldSpec:
+        for f in self.fields:
+            if f.name == name:
+                return f
+        raise KeyError(f"frame {self.name}: no field {name!r}")
+
+
+@dataclass(frozen=True)
+class Expectation:
+    frame: str
+    field: str
+    value: int
+    mask: int | None = None
+
+    def met(self, raw: int) -> bool:
+        return (raw & self.mask) == self.value if self.mask is not None else raw == self.value
+
+
+@dataclass(frozen=True)
+class HandshakeStep:
+    set: tuple[tuple[str, str, float], ...]       # (frame, field, value)
+    expect: tuple[Expectation, ...] = ()
+    timeout_ms: float = 200.0
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    """A fault is present when the field matches ``expect`` (or, with ``invert``, when it does not)."""
+
+    name: str
+    expect: Expectation
+    invert: bool = False
+
+    def active(self, raw: int) -> bool:
+        return self.expect.met(raw) != self.invert
+
+
+@dataclass(frozen=True)
+class CanProfile:
+    name: str
+    description: str
+    bitrate: int
+    frames: tuple[FrameSpec, ...]
+    handshake: dict[str, tuple[HandshakeStep, ...]] = field(default_factory=dict)
+    faults: tuple[FaultSpec, ...] = ()
+    heartbeat_timeout_ms: float = 0.0
+    source: str = ""
+
+    def frame(self, name: str) -> FrameSpec:
+        for f in self.frames:
+            if f.name == name:
+                return f
+        raise KeyError(f"profile {self.name}: no frame {name!r}")
+
+    def by_id(self) -> dict[int, FrameSpec]:
+        return {f.can_id: f for f in self.frames}
+
+    def sent_by(self, sender: str) -> tuple[FrameSpec, ...]:
+        return tuple(f for f in self.frames if f.sender == sender)
+
+    def device_fields(self) -> dict[str, tuple[str, FieldSpec]]:
+        """Field name -> (frame, spec) over every device frame."""
+        return {fs.name: (fr.name, fs) for fr in self.sent_by("device") for fs in fr.fields}
+
+    @property
+    def sync_frame(self) -> FrameSpec | None:
+        for f in self.sent_by("host"):
+            if f.trigger == "cycle" and not f.fields:
+                return f
+        return None
+
+    @property
+    def cyclic_device_frames(self) -> tuple[FrameSpec, ...]:
+        """The state frames the device sends once per cycle (answering sync or the command)."""
+        return tuple(f for f in self.sent_by("device") if f.trigger == "sync")
+
+
+def _err(src: str, where: str, msg: str) -> ProfileError:
+    return ProfileError(f"{src}: {where}: {msg}")
+
+
+def _num(src: str, where: str, v: Any, *, integer: bool = False, lo: float | None = None,
+         hi: float | None = None) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or (integer and not isinstance(v, int)):
+        raise _err(src, where, f"expected {'an integer' if integer else 'a number'}, got {v!r}")
+    if not math.isfinite(v):
+        raise _err(src, where, f"must be finite, got {v!r}")
+    if lo is not None and v < lo or hi is not None and v > hi:
+        raise _err(src, where, f"must be in [{lo}, {hi}], got {v!r}")
+    return v
+
+
+def _field(src: str, frame: str, name: str, d: Any, dlc: int, default_order: str) -> FieldSpec:
+    where = f"frame {frame}, field {name}"
+    if not isinstance(d, Mapping):
+        raise _err(src, where, "expected a mapping with start and type")
+    unknown = set(d) - {"start", "type", "scale", "offset", "byte_order", "unit"}
+    if unknown:
+        raise _err(src, where, f"unknown keys {sorted(unknown)}")
+    if d.get("type") not in TYPES:
+        raise _err(src, where, f"type must be one of {', '.join(TYPES)}, got {d.get('type')!r}")
+    start = int(_num(src, where + ".start", d.get("start"), integer=True, lo=0, hi=7))
+    scale = float(_num(src, where + ".scale", d.get("scale", 1.0)))
+    if scale == 0.0:
+        raise _err(src, where + ".scale", "must not be 0 (the value could not be decoded back)")
+    offset = float(_num(src, where + ".offset", d.get("offset", 0.0)))
+    order = d.get("byte_order", default_order)
+    if order not in ("little", "big"):
+        raise _err(src, where + ".byte_order", f"expected little or big, got {order!r}")
+    f = FieldSpec(name, start, d["type"], scale, offset, order, str(d.get("unit", "")))
+    if start + f.size > dlc:
+        raise _err(src, where, f"bytes {start}..{start + f.size - 1} run past the frame's DLC {dlc}")
+    return f
+
+
+def _ref(src: str, where: str, ref: str, frames: dict[str, FrameSpec], sender: str | None = None) -> tuple[str, str]:
+    if not isinstance(ref, str) or "." not in ref:
+        raise _err(src, where, f"expected frame.field, got {ref!r}")
+    fr, fl = ref.split(".", 1)
+    if fr not in frames:
+        raise _err(src, where, f"{ref}: no frame {fr!r}")
+    if sender is not None and frames[fr].sender != sender:
+        raise _err(src, where, f"{ref}: frame {fr} is sent by the {frames[fr].sender}, expected the {sender}")
+    try:
+        frames[fr].field(fl)
+    except KeyError:
+        raise _err(src, where, f"{ref}: frame {fr} has no field {fl!r}") from None
+    return fr, fl
+
+
+def _expect(src: str, where: str, ref: str, v: Any, frames: dict[str, FrameSpec]) -> Expectation:
+    fr, fl = _ref(src, where, ref, frames, "device")
+    if isinstance(v, Mapping):
+        return Expectation(fr, fl, int(_num(src, where + ".value", v.get("value"), integer=True)),
+                           int(_num(src, where + ".mask", v.get("mask"), integer=True)))
+    return Expectation(fr, fl, int(_num(src, where, v, integer=True)))
+
+
+def profile_from_dict(d: Mapping[str, Any], source: str = "<profile>") -> CanProfile:
+    """Validate a profile mapping (see the module docstring)."""
+    src = source
+    if not isinstance(d, Mapping):
+        raise _err(src, "profile", "expected a mapping")
+    for key in ("name", "frames"):
+        if key not in d:
+            raise _err(src, "profile", f"missing {key!r}")
+    bitrate = int(_num(src, "bitrate", d.get("bitrate", 1_000_000), integer=True, lo=10_000, hi=8_000_000))
+    order = d.get("byte_order", "little")
+    frames: dict[str, FrameSpec] = {}
+    ids: dict[int, str] = {}
+    if not isinstance(d["frames"], Mapping) or not d["frames"]:
+        raise _err(src, "frames", "expected a non-empty mapping of frame name -> frame")
+    for name, fd in d["frames"].items():
+        where = f"frame {name}"
+        if not isinstance(fd, Mapping):
+            raise _err(src, where, "expected a mapping")
+        unknown = set(fd) - {"id", "sender", "trigger", "dlc", "fields", "extended", "period_ms", "description"}
+        if unknown:
+            raise _err(src, where, f"unknown keys {sorted(unknown)}")
+        extended = bool(fd.get("extended", False))
+        can_id = int(_num(src, where + ".id", fd.get("id"), integer=True, lo=0,
+                          hi=0x1FFFFFFF if extended else 0x7FF))
+        if can_id in ids:
+            raise _err(src, where + ".id", f"0x{can_id:X} is already used by frame {ids[can_id]}")
+        ids[can_id] = name
+        if fd.get("sender") not in SENDERS:
+            raise _err(src, where + ".sender", f"expected host or device, got {fd.get('sender')!r}")
+        trig = fd.get("trigger", "cycle" if fd["sender"] == "host" else "sync")
+        if trig not in TRIGGERS:
+            raise _err(src, where + ".trigger", f"expected one of {', '.join(TRIGGERS)}, got {trig!r}")
+        dlc = int(_num(src, where + ".dlc", fd.get("dlc", 8), integer=True))
+        if not 0 <= dlc <= 8:
+            raise _err(src, where + ".dlc", f"classic CAN frames carry 0..8 bytes, got {dlc}")
+        period = float(_num(src, where + ".period_ms", fd.get("period_ms", 0.0), lo=0.0))
+        if trig == "periodic" and period <= 0.0:
+            raise _err(src, where + ".period_ms", "a periodic frame needs period_ms > 0")
+        fields = tuple(_field(src, name, fn, fv, dlc, order) for fn, fv in (fd.get("fields") or {}).items())
+        used: dict[int, str] = {}
+        for f in fields:
+            for b in range(f.start, f.start + f.size):
+                if b in used:
+                    raise _err(src, f"frame {name}, field {f.name}", f"byte {b} overlaps field {used[b]}")
+                used[b] = f.name
+        frames[name] = FrameSpec(name, can_id, fd["sender"], trig, dlc, fields, extended, period)
+    dev: dict[str, str] = {}
+    for fr in frames.values():
+        for f in fr.fields:
+            if fr.sender == "device" and f.name in dev and f.name in DEVICE_REQUIRED + TORQUE_FIELDS:
+                raise _err(src, f"frame {fr.name}, field {f.name}", f"also sent in frame {dev[f.name]}")
+            if fr.sender == "device":
+                dev.setdefault(f.name, fr.name)
+    for need in DEVICE_REQUIRED:
+        if need not in dev:
+            raise _err(src, "frames", f"no device frame carries field {need!r}")
+    if not any(t in dev for t in TORQUE_FIELDS):
+        raise _err(src, "frames", "no device frame carries the joint torque (field tau_j or deflection)")
+    for name in dev:
+        if name in DEVICE_REQUIRED + TORQUE_FIELDS + ("qdot", "thetadot") and frames[dev[name]].trigger != "sync":
+            raise _err(src, f"frame {dev[name]}", f"carries state field {name} but is not sent every cycle "
+                                                  "(trigger: sync)")
+    if not any(f.name == "tau_m" for fr in frames.values() if fr.sender == "host" for f in fr.fields):
+        raise _err(src, "frames", "no host frame carries field 'tau_m' (the motor torque command)")
+    handshake: dict[str, tuple[HandshakeStep, ...]] = {}
+    for what, steps in (d.get("handshake") or {}).items():
+        if what not in ("enable", "disable"):
+            raise _err(src, f"handshake.{what}", "expected enable or disable")
+        out = []
+        for i, st in enumerate(steps or []):
+            where = f"handshake.{what}[{i}]"
+            sets = tuple((*_ref(src, where + ".set", k, frames, "host"), float(_num(src, where + ".set", v)))
+                         for k, v in (st.get("set") or {}).items())
+            exp = tuple(_expect(src, where + ".expect", k, v, frames) for k, v in (st.get("expect") or {}).items())
+            out.append(HandshakeStep(sets, exp, float(_num(src, where + ".timeout_ms", st.get("timeout_ms", 200.0),
+                                                          lo=1.0))))
+        handshake[what] = tuple(out)
+    if "enable" not in handshake:
+        raise _err(src, "handshake", "missing the enable sequence")
+    faults = []
+    for i, fd in enumerate(d.get("faults") or []):
+        where = f"faults[{i}]"
+        unknown = set(fd) - {"name", "field", "mask", "value", "invert"}
+        if unknown:
+            raise _err(src, where, f"unknown keys {sorted(unknown)}")
+        faults.append(FaultSpec(str(fd.get("name", f"fault {i}")),
+                                _expect(src, where, fd.get("field"), {"mask": fd.get("mask"), "value": fd.get("value")}
+                                        if "mask" in fd else fd.get("value"), frames), bool(fd.get("invert", False))))
+    hb = float(_num(src, "heartbeat_timeout_ms", d.get("heartbeat_timeout_ms", 0.0), lo=0.0))
+    return CanProfile(str(d["name"]), str(d.get("description", "")), bitrate, tuple(frames.values()), handshake,
+                      tuple(faults), hb, source)
+
+
+def load_profile(path: str | Path) -> CanProfile:
+    """Load and validate a profile YAML."""
+    p = Path(path)
+    try:
+        d = yaml.safe_load(p.read_text())
+    except OSError as exc:
+        raise ProfileError(f"{p}: {exc.strerror}") from exc
+    except yaml.YAMLError as exc:
+        raise ProfileError(f"{p}: not valid YAML: {exc}") from exc
+    return profile_from_dict(d, str(p))
