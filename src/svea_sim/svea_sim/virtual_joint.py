@@ -1,0 +1,228 @@
+"""The device side of a CAN profile over a python-can bus, backed by the simulated
+plant: it answers the HAL as the joint's firmware would.
+
+On each sync (or each command, for a profile without sync) the joint advances the
+plant one control period with the motor torque it last received (zero unless
+enabled), samples its sensors and sends the profile's state frames.  Enabling
+follows the profile's own handshake: when the host fields match a step's ``set``
+values, the device fields take that step's ``expect`` values.  Heartbeats go out at
+their period.  :class:`FaultInjection` makes it misbehave on purpose: dropped,
+delayed or corrupted frames (wrong DLC, unknown IDs), error frames, bus-off, a
+raised fault, or silence.
+"""
+
+from __future__ import annotations
+
+import random
+import threading
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import can
+import numpy as np
+
+from svea_control.core.params import ActuatorParams
+from svea_control.core.signals import quantize
+from svea_control.hal.codec import decode, encode
+from svea_control.hal.profile import CanProfile, FrameSpec
+
+from .plant import FJRPlant, PlantParams
+
+ERROR_CLASS = {"bus_off": 0x040, "error_passive": 0x004, "restarted": 0x100}
+
+
+@dataclass
+class FaultInjection:
+    """What the virtual joint does wrong (all off by default)."""
+
+    drop_rate: float = 0.0        # fraction of state frames not sent
+    delay_s: float = 0.0          # state frames sent this long after the sync
+    wrong_dlc_rate: float = 0.0   # fraction of state frames sent one byte short
+    unknown_id_rate: float = 0.0  # per cycle, an extra frame with an ID the profile does not know
+    error_frame: str = ""         # once, at the next sync: bus_off | error_passive | restarted
+    silent: bool = False          # stop answering (no state, no heartbeat)
+    fault: bool = False           # raise the profile's fault indication and drop the torque
+    seed: int = 0
+
+
+class VirtualJoint:
+    """Device side of ``profile`` on ``bus``; call :meth:`start` (a thread) or
+    :meth:`handle` per received frame."""
+
+    def __init__(self, bus: can.BusABC, profile: CanProfile, actuator: ActuatorParams, plant: PlantParams,
+                 rate_hz: float, q0: float = 0.0, substeps: int | None = None,
+                 faults: FaultInjection | None = None, clock: Callable[[], float] = time.monotonic,
+                 encoder_resolution: float = 0.0) -> None:
+        if actuator.n != 1:
+            raise ValueError("a virtual joint is one joint (actuator.n must be 1)")
+        self.bus, self.profile, self.clock = bus, profile, clock
+        self.plant = FJRPlant(actuator, plant)
+        self.T = 1.0 / rate_hz
+        self.substeps = substeps or self.plant.substeps_for(self.T)
+        self.x = self.plant.rest_state(np.array([q0]))
+        self.faults = faults or FaultInjection()
+        self._rng = random.Random(self.faults.seed)
+        self.enc_res = encoder_resolution
+        self._by_id = profile.by_id()
+        self._host: dict[str, dict[str, float]] = {f.name: {} for f in profile.sent_by("host")}
+        self._dev_raw: dict[tuple[str, str], int] = {}
+        self.tau_m_cmd = 0.0
+        self.tau_m_applied = 0.0
+        self.tau_ext = 0.0
+        self.counter = 0
+        self.enabled = False
+        self.syncs = 0
+        self.sent = 0
+        self._started = False
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._next_hb = {f.name: clock() for f in profile.sent_by("device") if f.trigger == "periodic"}
+        self._initial_status()
+        self.lock = threading.Lock()
+
+    # -- device fields and the handshake ---------------------------------------------------------
+    def _initial_status(self) -> None:
+        for fr in self.profile.sent_by("device"):
+            for f in fr.fields:
+                if f.name in ("status", "statusword"):
+                    self._dev_raw[(fr.name, f.name)] = 0x40 if f.name == "statusword" else 0
+
+    def _apply_expect(self, e) -> None:
+        key = (e.frame, e.field)
+        old = self._dev_raw.get(key, 0)
+        self._dev_raw[key] = (old & ~e.mask) | e.value if e.mask is not None else e.value
+
+    def _on_host_fields(self) -> None:
+        """Match the host's current field values against the handshake steps."""
+        if self.faults.fault:
+            return
+        for what, steps in self.profile.handshake.items():
+            for i, st in enumerate(steps):
+                if st.set and all(self._host[fr].get(fl) == v for fr, fl, v in st.set):
+                    for e in st.expect:
+                        self._apply_expect(e)
+                    if what == "enable":
+                        self.enabled = i == len(steps) - 1
+                    else:
+                        self.enabled = False
+
+    def _raise_fault(self) -> None:
+        for f in self.profile.faults:
+            e = f.expect
+            if f.invert:
+                self._dev_raw[(e.frame, e.field)] = (e.value ^ (e.mask if e.mask is not None else 1)) or 1
+            else:
+                self._apply_expect(e)
+        self.enabled = False
+
+    # -- the cycle --------------------------------------------------------------------------------
+    def _advance(self) -> None:
+        tau = self.tau_m_cmd if self.enabled and not self.faults.fault else 0.0
+        lim = float(self.plant.actuator.tau_m_max[0])
+        self.tau_m_applied = min(max(tau, -lim), lim)
+        h = self.T / self.substeps
+        x = self.x
+        for _ in range(self.substeps):
+            x = self.plant.rk4(x, np.array([self.tau_m_applied]), np.array([self.tau_ext]), h)
+        self.x = x
+
+    def sensor_values(self) -> dict[str, float]:
+        x = self.x
+        tj = float(self.plant.tau_j(x)[0])
+        q = float(quantize(x[0], self.enc_res)[0])
+        th = float(quantize(x[2], self.enc_res)[0])
+        return {"q": q, "qdot": float(x[1, 0]), "theta": th, "thetadot": float(x[3, 0]), "tau_j": tj,
+                "deflection": th - q, "tau_m_actual": self.tau_m_applied, "counter": float(self.counter)}
+
+    def _send(self, fr: FrameSpec, values: dict[str, float]) -> None:
+        vals = dict(values)
+        for f in fr.fields:
+            if (fr.name, f.name) in self._dev_raw:
+                vals[f.name] = self._dev_raw[(fr.name, f.name)] * f.scale + f.offset
+        data, _ = encode(fr, vals)
+        if self.faults.wrong_dlc_rate and self._rng.random() < self.faults.wrong_dlc_rate and fr.dlc > 0:
+            data = data[:-1]
+        try:
+            self.bus.send(can.Message(arbitration_id=fr.can_id, data=data, is_extended_id=fr.extended,
+                                      dlc=len(data)), timeout=0.01)
+            self.sent += 1
+        except can.CanError:
+            pass
+
+    def _on_sync(self) -> None:
+        if self._started:
+            self._advance()
+        self._started = True
+        self.syncs += 1
+        f = self.faults
+        if f.fault:
+            self._raise_fault()
+        if f.error_frame:
+            cls = ERROR_CLASS[f.error_frame]
+            data = bytes([0, 0x10 if f.error_frame == "error_passive" else 0, 0, 0, 0, 0, 0, 0])
+            self.bus.send(can.Message(arbitration_id=cls, data=data, is_error_frame=True, is_extended_id=False))
+            f.error_frame = ""
+        if f.silent:
+            return
+        if f.delay_s:
+            time.sleep(f.delay_s)
+        values = self.sensor_values()
+        for fr in self.profile.cyclic_device_frames:
+            if f.drop_rate and self._rng.random() < f.drop_rate:
+                continue
+            self._send(fr, values)
+        if f.unknown_id_rate and self._rng.random() < f.unknown_id_rate:
+            used = set(self._by_id)
+            cid = next(i for i in range(0x7FF, 0, -1) if i not in used)
+            self.bus.send(can.Message(arbitration_id=cid, data=b"\x00" * 8, is_extended_id=False))
+
+    def handle(self, msg: can.Message) -> None:
+        """React to one frame from the bus."""
+        if msg.is_error_frame:
+            return
+        fr = self._by_id.get(msg.arbitration_id)
+        if fr is None or fr.sender != "host":
+            return
+        try:
+            vals = decode(fr, bytes(msg.data))
+        except ValueError:
+            return
+        with self.lock:
+            if fr.fields:
+                self._host[fr.name].update(vals)
+                if "tau_m" in vals:
+                    self.tau_m_cmd = vals["tau_m"]
+                if "counter" in vals:
+                    self.counter = int(vals["counter"])
+                self._on_host_fields()
+            sync = self.profile.sync_frame
+            if (sync is not None and fr is sync) or (sync is None and "tau_m" in vals):
+                self._on_sync()
+
+    def heartbeat(self) -> None:
+        if self.faults.silent:
+            return
+        now = self.clock()
+        for fr in self.profile.sent_by("device"):
+            if fr.trigger == "periodic" and now >= self._next_hb[fr.name]:
+                self._next_hb[fr.name] = now + fr.period_ms * 1e-3
+                self._send(fr, {"nmt_state": 5.0})
+
+    # -- thread -----------------------------------------------------------------------------------
+    def start(self) -> None:
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, name="virtual-joint", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            msg = self.bus.recv(timeout=0.005)
+            if msg is not None:
+                self.handle(msg)
+            self.heartbeat()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)

@@ -1,0 +1,180 @@
+"""The HAL's joint bus against the virtual joint on python-can's ``virtual`` bus (one
+process): handshakes of both shipped profiles, the sampled states equal an
+independent plant integration, and each injected fault is counted with its
+documented reaction, never raised."""
+
+from __future__ import annotations
+
+import errno
+import time
+import uuid
+
+import can
+import numpy as np
+import pytest
+
+from svea_control.core.config import config_dir, load_system, resolve_config
+from svea_control.hal.joint_bus import Handshake, JointBus
+from svea_control.hal.profile import load_profile
+from svea_sim.plant import FJRPlant, PlantParams
+from svea_sim.virtual_joint import FaultInjection, VirtualJoint
+
+RATE = 1000.0
+SYSTEM = load_system(resolve_config("table2_svea", "systems"))
+PLANT = PlantParams.from_dict(SYSTEM.plant, 1)
+
+
+class Rig:
+    def __init__(self, profile: str, faults: FaultInjection | None = None, host_bus=None) -> None:
+        ch = f"vj-{uuid.uuid4().hex}"
+        self.profile = load_profile(config_dir() / "can" / f"{profile}.yaml")
+        self.dev_bus = can.Bus(interface="virtual", channel=ch)
+        self.host_bus = host_bus(ch) if host_bus else can.Bus(interface="virtual", channel=ch)
+        self.joint = VirtualJoint(self.dev_bus, self.profile, SYSTEM.actuator, PLANT, RATE, q0=-0.1,
+                                  faults=faults)
+        self.joint.start()
+        self.jb = JointBus(self.host_bus, self.profile, silent_cycles=5)
+
+    def cycle(self, tau: float, wait: float = 0.05):
+        self.jb.send_cycle(tau, budget_s=0.002)
+        return self.jb.receive_state(time.monotonic() + wait)
+
+    def enable(self, cycles: int = 200) -> Handshake:
+        hs = Handshake(self.profile.handshake["enable"], self.jb, time.monotonic)
+        for _ in range(cycles):
+            s = self.cycle(0.0)
+            hs.update(s)
+            if hs.done or hs.error:
+                break
+        return hs
+
+    def close(self) -> None:
+        self.joint.stop()
+        self.host_bus.shutdown()
+        self.dev_bus.shutdown()
+
+
+@pytest.fixture
+def rig_factory():
+    rigs = []
+
+    def make(*a, **kw):
+        r = Rig(*a, **kw)
+        rigs.append(r)
+        return r
+    yield make
+    for r in rigs:
+        r.close()
+
+
+@pytest.mark.parametrize("profile", ["dlr_bench", "cia402_cst"])
+def test_handshake_then_states_equal_the_plant(rig_factory, profile) -> None:
+    rig = rig_factory(profile)
+    hs = rig.enable()
+    assert hs.done and not hs.error, hs.error
+    assert rig.joint.enabled
+    # independent truth: the plant integrated here with the same command sequence
+    plant = FJRPlant(SYSTEM.actuator, PLANT)
+    x = plant.rest_state(np.array([-0.1]))
+    sub = plant.substeps_for(1 / RATE)
+    # the enable cycles ran the plant with zero torque from rest: it stayed at rest
+    s = rig.cycle(0.0)
+    for k in range(300):
+        tau = 20.0 * np.sin(k / 30.0)
+        s = rig.cycle(tau)
+        assert s is not None, rig.jb.counts
+        for _ in range(sub):
+            x = plant.rk4(x, np.array([0.0 if k == 0 else prev]), np.zeros(1), 1 / RATE / sub)
+        step = rig.profile.frame(rig.jb._cmd_frame.name).field("tau_m").scale
+        prev = round(tau / step) * step  # the command as the frame carries it
+        res = 1.2e-7 if profile == "cia402_cst" else 4.9e-7
+        assert s.values["q"] == pytest.approx(x[0, 0], abs=res)
+        assert s.values["theta"] == pytest.approx(x[2, 0], abs=res)
+        assert s.values["tau_j"] == pytest.approx(plant.tau_j(x)[0], abs=1e-4)
+        assert not s.faults
+    assert abs(x[0, 0] + 0.1) > 1e-3  # the command moved the link
+    c = rig.jb.counts
+    assert c.incomplete_cycles == 0 and c.bad_dlc == 0 and c.unknown_id == 0
+
+
+def test_dropped_corrupted_and_unknown_frames_are_counted(rig_factory) -> None:
+    rig = rig_factory("dlr_bench", FaultInjection(drop_rate=0.2, wrong_dlc_rate=0.1, unknown_id_rate=0.5, seed=3))
+    got = sum(rig.cycle(0.0, wait=0.004) is not None for _ in range(300))
+    c = rig.jb.counts
+    assert c.incomplete_cycles == 300 - got and 30 < c.incomplete_cycles < 250
+    assert c.bad_dlc > 10 and c.unknown_id > 100
+    assert got > 50
+
+
+def test_error_frames_are_decoded(rig_factory) -> None:
+    rig = rig_factory("dlr_bench", FaultInjection(error_frame="error_passive"))
+    rig.cycle(0.0)
+    rig.cycle(0.0)
+    assert rig.jb.counts.error_passive == 1 and rig.jb.bus_state == "error_passive"
+    rig.joint.faults.error_frame = "bus_off"
+    rig.cycle(0.0)
+    rig.cycle(0.0)
+    assert rig.jb.counts.bus_off == 1 and rig.jb.silent() == "bus-off"
+    rig.joint.faults.error_frame = "restarted"
+    rig.cycle(0.0)
+    rig.cycle(0.0)
+    assert rig.jb.counts.restarted == 1 and rig.jb.bus_state == "active"
+
+
+def test_silent_joint_is_detected_within_the_bound(rig_factory) -> None:
+    rig = rig_factory("dlr_bench")
+    assert rig.enable().done
+    rig.joint.faults.silent = True
+    n = 0
+    while not rig.jb.silent():
+        rig.cycle(0.0, wait=0.002)
+        n += 1
+        assert n <= 5
+    assert "no complete state for 5 cycles" in rig.jb.silent()
+
+
+def test_heartbeat_timeout(rig_factory) -> None:
+    rig = rig_factory("dlr_bench")
+    rig.cycle(0.0)
+    time.sleep(0.15)
+    rig.jb.drain()
+    assert rig.jb.counts.heartbeats >= 1 and rig.jb.silent() == ""
+    rig.joint.faults.silent = True
+    time.sleep(0.45)
+    rig.jb.drain()
+    assert rig.jb.silent().startswith("no heartbeat for")
+
+
+@pytest.mark.parametrize("profile", ["dlr_bench", "cia402_cst"])
+def test_device_fault_is_reported_and_drops_torque(rig_factory, profile) -> None:
+    rig = rig_factory(profile)
+    assert rig.enable().done
+    rig.joint.faults.fault = True
+    s = rig.cycle(50.0)
+    s = rig.cycle(50.0)
+    assert s is not None and s.faults, s.raw
+    assert not rig.joint.enabled and rig.joint.tau_m_applied == 0.0
+
+
+def test_handshake_timeout_names_the_expectation(rig_factory) -> None:
+    rig = rig_factory("cia402_cst")
+    rig.joint.faults.fault = True  # a faulted drive never reaches ready-to-switch-on
+    hs = rig.enable(400)
+    assert not hs.done
+    assert "handshake step 1/3 timed out after 200 ms: expected tpdo1.statusword & 0x6F == 0x21" in hs.error
+
+
+def test_enobufs_is_retried_within_the_cycle(rig_factory) -> None:
+    class Full(can.interfaces.virtual.VirtualBus):
+        """A virtual bus whose tx queue is full for the first sends (as SocketCAN reports ENOBUFS)."""
+        fails = 3
+
+        def send(self, msg, timeout=None):
+            if Full.fails > 0:
+                Full.fails -= 1
+                raise can.CanOperationError("No buffer space available", error_code=errno.ENOBUFS)
+            return super().send(msg, timeout)
+
+    rig = rig_factory("dlr_bench", host_bus=lambda ch: Full(channel=ch))
+    s = rig.cycle(0.0)
+    assert s is not None and rig.jb.counts.enobufs_retries == 3 and rig.jb.counts.tx_failed == 0
