@@ -47,6 +47,7 @@ setup(
             "impedance_controller = svea_control.nodes.impedance_controller:main",
             "scenario_driver = svea_control.tools.scenario_driver:main",
             "recorder = svea_control.nodes.recorder:main",
+            "hardware = svea_control.nodes.hardware:main",
             "svea-mcap = svea_control.cli.mcap_tool:main",
         ],
     },

@@ -21,6 +21,7 @@ setup(
             "svea-sim = svea_sim.cli:main",
             "svea-bringup = svea_sim.bringup:main",
             "svea-analyze = svea_sim.analysis.cli:main",
+            "hardware_sim = svea_sim.nodes.hardware_sim:main",
             "plant = svea_sim.nodes.plant:main",
             "svea_stack = svea_sim.nodes.composed:main",
         ],

@@ -12,8 +12,8 @@ import pytest
 PACKAGES = ("svea_msgs_py", "svea_control", "svea_sim")
 # every console script, where `ros2 run <pkg> <exe>` looks for it
 EXECUTABLES = {
-    "svea_control": ("svea-gains", "svea-scenario", "torque_controller", "impedance_controller", "scenario_driver", "recorder", "svea-mcap"),
-    "svea_sim": ("svea-sim", "svea-bringup", "svea-analyze", "plant", "svea_stack"),
+    "svea_control": ("svea-gains", "svea-scenario", "torque_controller", "impedance_controller", "scenario_driver", "recorder", "svea-mcap", "hardware"),
+    "svea_sim": ("svea-sim", "svea-bringup", "svea-analyze", "plant", "svea_stack", "hardware_sim"),
 }
 
 

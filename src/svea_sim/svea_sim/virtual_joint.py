@@ -70,10 +70,12 @@ class VirtualJoint:
         self.tau_m_cmd = 0.0
         self.tau_m_applied = 0.0
         self.tau_ext = 0.0
+        self.tau_ext_at: Callable[[int], float] | None = None   # external torque at sync k (0-based)
         self.counter = 0
         self.enabled = False
         self.syncs = 0
         self.sent = 0
+        self._advanced = False
         self._started = False
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -116,6 +118,18 @@ class VirtualJoint:
                 self._apply_expect(e)
         self.enabled = False
 
+    def clear_fault(self) -> None:
+        """The fault is gone (as after the firmware's fault reset): indications back to 'none', disabled."""
+        self._initial_status()
+        for f in self.profile.faults:
+            e = f.expect
+            if f.invert:
+                self._dev_raw[(e.frame, e.field)] = e.value
+            elif (e.frame, e.field) not in self._dev_raw or e.mask is not None:
+                old = self._dev_raw.get((e.frame, e.field), 0)
+                self._dev_raw[(e.frame, e.field)] = old & ~(e.mask if e.mask is not None else 0)
+        self.enabled = False
+
     # -- the cycle --------------------------------------------------------------------------------
     def _advance(self) -> None:
         tau = self.tau_m_cmd if self.enabled and not self.faults.fault else 0.0
@@ -150,9 +164,20 @@ class VirtualJoint:
         except can.CanError:
             pass
 
+    def _advance_period(self) -> None:
+        """x_k -> x_{k+1} with the command held over the period (once per period)."""
+        if self._advanced or not self._started:
+            return
+        if self.tau_ext_at is not None:
+            self.tau_ext = float(self.tau_ext_at(self.syncs - 1))
+        self._advance()
+        self._advanced = True
+
     def _on_sync(self) -> None:
-        if self._started:
-            self._advance()
+        # normally already advanced when the period's command arrived (so the answer
+        # to the sync goes out at once); a period without a command holds the last one
+        self._advance_period()
+        self._advanced = False
         self._started = True
         self.syncs += 1
         f = self.faults
@@ -189,6 +214,9 @@ class VirtualJoint:
         except ValueError:
             return
         with self.lock:
+            sync = self.profile.sync_frame
+            if sync is None and "tau_m" in vals:
+                self._on_sync()  # no sync frame: the command itself starts the cycle
             if fr.fields:
                 self._host[fr.name].update(vals)
                 if "tau_m" in vals:
@@ -196,8 +224,9 @@ class VirtualJoint:
                 if "counter" in vals:
                     self.counter = int(vals["counter"])
                 self._on_host_fields()
-            sync = self.profile.sync_frame
-            if (sync is not None and fr is sync) or (sync is None and "tau_m" in vals):
+                if "tau_m" in vals and sync is not None:
+                    self._advance_period()
+            if sync is not None and fr is sync:
                 self._on_sync()
 
     def heartbeat(self) -> None:
@@ -210,12 +239,15 @@ class VirtualJoint:
                 self._send(fr, {"nmt_state": 5.0})
 
     # -- thread -----------------------------------------------------------------------------------
-    def start(self) -> None:
+    def start(self, on_thread_start: Callable[[], None] | None = None) -> None:
+        self._on_thread_start = on_thread_start
         self._stop.clear()
         self._thread = threading.Thread(target=self._run, name="virtual-joint", daemon=True)
         self._thread.start()
 
     def _run(self) -> None:
+        if getattr(self, "_on_thread_start", None) is not None:
+            self._on_thread_start()
         while not self._stop.is_set():
             msg = self.bus.recv(timeout=0.005)
             if msg is not None:

@@ -16,6 +16,7 @@ no heartbeat for the profile's ``heartbeat_timeout_ms``.
 from __future__ import annotations
 
 import errno
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -120,6 +121,7 @@ class JointBus:
                  clock: Callable[[], float] = time.monotonic) -> None:
         self.bus, self.profile, self.clock = bus, profile, clock
         self.counts = BusCounts()
+        self._tx_lock = threading.RLock()   # the cycle thread and a command callback both send
         self._by_id = profile.by_id()
         self._device = {f.can_id for f in profile.sent_by("device")}
         self._state_frames = {f.name for f in profile.cyclic_device_frames}
@@ -150,6 +152,10 @@ class JointBus:
             self._send(fr, self._host_values[frame], deadline=self.clock() + 0.002)
 
     def _send(self, fr: FrameSpec, values: dict[str, float], deadline: float) -> bool:
+        with self._tx_lock:
+            return self._send_locked(fr, values, deadline)
+
+    def _send_locked(self, fr: FrameSpec, values: dict[str, float], deadline: float) -> bool:
         data, clipped = encode(fr, values)
         self.counts.clipped += len(clipped)
         msg = can.Message(arbitration_id=fr.can_id, data=data, is_extended_id=fr.extended, dlc=fr.dlc)
@@ -169,23 +175,34 @@ class JointBus:
                 self.counts.tx_failed += 1
                 return False
 
-    def send_cycle(self, tau_m: float, budget_s: float) -> bool:
-        """Start cycle k+1: sync (if any), then every cyclic host frame (tau_m in the command)."""
-        self.k += 1
-        self._cycle = _Cycle(self.k)
+    def send_cycle(self, tau_m: float | None, budget_s: float) -> bool:
+        """Start cycle k+1: sync (if any), then every cyclic host frame; the command
+        frame carries ``tau_m``, or is left out with ``tau_m=None`` (it was sent
+        already this period by :meth:`send_command`)."""
+        with self._tx_lock:
+            self.k += 1
+            self._cycle = _Cycle(self.k)
         deadline = self.clock() + budget_s
         ok = True
         sync = self.profile.sync_frame
         if sync is not None:
             ok &= self._send(sync, {}, deadline)
         for fr in self._cyclic_host:
-            vals = dict(self._host_values[fr.name])
             if fr is self._cmd_frame:
-                vals["tau_m"] = tau_m
-                if self._counter_in_cmd:
-                    vals["counter"] = self.k % 256
-            ok &= self._send(fr, vals, deadline)
+                if tau_m is not None:
+                    ok &= self.send_command(tau_m, budget_s)
+                continue
+            ok &= self._send(fr, dict(self._host_values[fr.name]), deadline)
         return ok
+
+    def send_command(self, tau_m: float, budget_s: float) -> bool:
+        """The command frame now (as soon as the controller answered the state, so
+        that it applies over the current period); counter = this cycle's."""
+        vals = dict(self._host_values[self._cmd_frame.name])
+        vals["tau_m"] = tau_m
+        if self._counter_in_cmd:
+            vals["counter"] = self.k % 256
+        return self._send(self._cmd_frame, vals, self.clock() + budget_s)
 
     # -- receiving -----------------------------------------------------------------------------
     def _error_frame(self, msg: can.Message) -> None:

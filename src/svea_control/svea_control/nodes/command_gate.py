@@ -1,0 +1,115 @@
+"""The command rule of a node that owns the cycle (the plant, the hardware node):
+which motor torque command applies this cycle, when the watchdog trips, and the
+timing account (on time, late, missing, latency).  No rclpy here: the owner calls
+:meth:`published` when it publishes a state and :meth:`admit` for each command.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any
+
+import numpy as np
+
+from svea_msgs_py.convert import MessageError, TorqueCommand
+
+from ..core.scenario import cycle_stamp_ns
+from ..timing import LatencyWindow
+
+
+class CommandGate:
+    """Commands answer states by stamp; the newest command not older than
+    ``max_age`` cycles is applied; none acceptable for ``watchdog_cycles`` cycles
+    trips safe torque off (latched until :meth:`clear_sto`)."""
+
+    def __init__(self, n: int, tau_m_max: np.ndarray, rate_hz: float, max_age: int, watchdog_cycles: int) -> None:
+        self.n, self.tau_m_max, self.rate_hz = n, np.asarray(tau_m_max, float), rate_hz
+        self.max_age, self.watchdog_cycles = max_age, watchdog_cycles
+        self.lock = threading.Lock()
+        self.cmd: TorqueCommand | None = None
+        self.pub_time: dict[int, float] = {}
+        self.answered: set[int] = set()
+        self.latency = LatencyWindow(20000)
+        self.counts = {"cycles": 0, "answers": 0, "on_time": 0, "not_on_time": 0, "stale": 0, "rejected": 0,
+                       "watchdog_trips": 0, "overruns": 0}
+        self.standby = True
+        self.sto = False
+        self.k = 0
+        self.k_first = 0
+        self.last_good_k = 0
+
+    def stamp(self, k: int | None = None) -> int:
+        return cycle_stamp_ns(self.k if k is None else k, self.rate_hz)
+
+    def published(self, stamp_ns: int) -> None:
+        with self.lock:
+            self.pub_time[stamp_ns] = time.monotonic()
+            if len(self.pub_time) > 4 * (self.max_age + 2) + 64:
+                for old in sorted(self.pub_time)[: len(self.pub_time) // 2]:
+                    self.pub_time.pop(old, None)
+                    self.answered.discard(old)
+
+    def check(self, cmd: TorqueCommand) -> None:
+        """Raise MessageError for a command that must be refused."""
+        if np.any(np.abs(cmd.tau_m) > self.tau_m_max):
+            raise MessageError(f"effort: |tau_m| above tau_m_max {self.tau_m_max.tolist()}: {cmd.tau_m.tolist()}")
+        if cmd.stamp_ns > self.stamp():
+            raise MessageError(f"header.stamp {cmd.stamp_ns} ns answers a state not published yet "
+                               f"(time {self.stamp()} ns)")
+
+    def admit(self, cmd: TorqueCommand, now: float) -> None:
+        """Account for a valid command and keep it if it is the newest."""
+        with self.lock:
+            t_pub = self.pub_time.get(cmd.stamp_ns)
+            if t_pub is not None and cmd.stamp_ns not in self.answered:
+                self.answered.add(cmd.stamp_ns)
+                self.counts["answers"] += 1
+                self.latency.add(now - t_pub)
+            if self.cmd is None or cmd.stamp_ns > self.cmd.stamp_ns:
+                self.cmd = cmd
+            if self.standby:
+                self.standby = False
+                self.k_first = self.k
+
+    def select(self) -> np.ndarray | None:
+        """The command for this cycle k: zeros in standby, None when the newest is stale."""
+        prev = self.stamp(self.k - 1) if self.k > 0 else None
+        with self.lock:
+            cmd = self.cmd
+            answered_prev = prev is not None and prev in self.answered
+        if cmd is None or self.standby:
+            return np.zeros(self.n)
+        age = self.k - int(round(cmd.stamp_ns * self.rate_hz * 1e-9)) - 1
+        if prev is not None:
+            self.counts["on_time" if answered_prev and cmd.stamp_ns == prev else "not_on_time"] += 1
+        if age > self.max_age:
+            self.counts["stale"] += 1
+            return None
+        self.last_good_k = self.k
+        return cmd.tau_m
+
+    def watchdog(self, have_command: bool) -> bool:
+        """True when it trips now."""
+        if self.standby or self.sto:
+            return False
+        if not have_command and self.k - self.last_good_k >= self.watchdog_cycles:
+            self.sto = True
+            self.counts["watchdog_trips"] += 1
+            return True
+        return False
+
+    def clear_sto(self) -> None:
+        self.sto = False
+        self.last_good_k = self.k
+
+    def timing_counts(self) -> dict[str, Any]:
+        """Counters plus derived late / missing numbers (see the plant's docstring)."""
+        c = dict(self.counts)
+        published = (self.k - self.k_first + 1) if not self.standby else 0
+        missing = max(0, published - c["answers"] - 1)
+        late = max(0, c["not_on_time"] - missing)
+        decided = c["on_time"] + c["not_on_time"]
+        c.update(missing=missing, late=late, late_fraction=late / decided if decided else 0.0,
+                 missing_fraction=missing / decided if decided else 0.0)
+        return c

@@ -1,0 +1,375 @@
+"""``hardware``: the elastic joint over CAN (python-can), a drop-in for the plant node.
+
+Same topics, services and (where they overlap) parameters as ``svea_sim plant``:
+it publishes ``joint_states`` and ``motor_states`` each cycle, stamped
+round(k * 1e9 / rate_hz) ns, and applies the ``motor_torque_cmd`` that answers
+them (the plant's command rule, :class:`~svea_control.nodes.command_gate.CommandGate`).
+The bus belongs to this process; the frame map is the profile file
+(``config/can/*.yaml``).
+
+Cycle (a paced thread, optionally SCHED_FIFO): send the sync and the command
+(clamped to the read-only ``tau_m_max``; zero unless enabled), collect the state
+frames until ``rx_budget`` of the period has passed, check plausibility, publish.
+
+Safety:
+
+* enable only through ``~/enable``, which runs the profile's handshake and answers
+  when it completed (or why it failed); ``~/disable`` and every fault run the
+  disable handshake and command zero torque;
+* command watchdog: no acceptable command for ``watchdog_cycles`` -> zero torque
+  and disable (latched until ``~/enable``);
+* plausibility: non-finite values, an encoder step above ``max_step`` rad in one
+  cycle, |tau_j| above ``tau_j_limit``, a device fault indication -> fault;
+* a joint that sends no complete state for ``silent_cycles`` cycles (or no
+  heartbeat within the profile's timeout), or a bus-off -> fault; the node keeps
+  cycling, so that when the joint answers again ``~/enable`` re-enables it.
+
+Everything is counted on ``/diagnostics``; malformed frames are dropped, never raised.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from typing import Any, Callable, Sequence
+
+import can
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from svea_msgs_py import qos, topics
+from svea_msgs_py.convert import JointStateWriter, MessageError, TorqueCommand
+
+from ..core.config import load_system, resolve_config
+from ..hal.joint_bus import Handshake, JointBus, JointSample
+from ..hal.profile import load_profile
+from ..rt import RealtimeError, apply_realtime
+from .command_gate import CommandGate
+from .common import declare, diagnostics_msg, main_for, print_summary, status
+
+
+class HardwareNode(Node):
+    """The joint on a CAN bus (see the module docstring)."""
+
+    def __init__(self, bus_factory: Callable[[str, str, int], can.BusABC] | None = None, **kwargs: Any) -> None:
+        kwargs.setdefault("namespace", topics.NAMESPACE)
+        super().__init__(topics.HARDWARE, **kwargs)
+        declare(self, "executor", "events", "executor: events or single", read_only=True)
+        g = {
+            "interface": declare(self, "interface", "socketcan", "python-can interface (socketcan; virtual in tests)",
+                                 read_only=True),
+            "channel": declare(self, "channel", "can0", "CAN channel", read_only=True),
+            "bitrate": declare(self, "bitrate", 1000000, "bus bitrate [bit/s]: set on the robot PC with `ip link "
+                               "set can0 up type can bitrate ...`; must equal the profile's", lo=10000, hi=8000000,
+                               integer=True, read_only=True),
+            "profile_file": declare(self, "profile_file", "dlr_bench", "CAN profile (path or name under config/can)",
+                                    read_only=True),
+            "system_file": declare(self, "system_file", "table2_svea", "system YAML: the actuator limits",
+                                   read_only=True),
+            "rate_hz": declare(self, "rate_hz", 3000.0, "cycle rate [Hz]", lo=1.0, hi=10000.0, read_only=True),
+            "rx_budget": declare(self, "rx_budget", 0.6, "fraction of the period to wait for the state frames",
+                                 lo=0.05, hi=0.95, read_only=True),
+            "watchdog_cycles": declare(self, "watchdog_cycles", 0, "cycles without an acceptable command before "
+                                       "zero torque and disable (0: 100 ms worth)", lo=0, hi=1000000, integer=True,
+                                       read_only=True),
+            "max_command_age": declare(self, "max_command_age", 2, "oldest command (in cycles) still applied", lo=0,
+                                       hi=1000, integer=True, read_only=True),
+            "silent_cycles": declare(self, "silent_cycles", 0, "cycles without a complete state before the joint "
+                                     "counts as dead (0: 20 ms worth)", lo=0, hi=1000000, integer=True,
+                                     read_only=True),
+            "max_step": declare(self, "max_step", 0.05, "largest plausible encoder step in one cycle [rad]",
+                                lo=1e-6, read_only=True),
+            "tau_j_limit": declare(self, "tau_j_limit", 0.0, "largest plausible |tau_j| [Nm] (0: 3 tau_m_max)",
+                                   lo=0.0, read_only=True),
+            "rt_priority": declare(self, "rt_priority", 0, "SCHED_FIFO priority of the cycle thread (0: default)",
+                                   lo=0, hi=99, integer=True, read_only=True),
+            "cpu_affinity": declare(self, "cpu_affinity", [-1], "CPUs for the cycle thread ([-1]: any)",
+                                    read_only=True),
+            "min_subscribers": declare(self, "min_subscribers", 0, "hold the first state until joint_states has "
+                                       "this many readers", lo=0, hi=100, integer=True, read_only=True),
+            "qos_reliable": declare(self, "qos_reliable", True, "reliable (true) or best-effort cyclic topics",
+                                    read_only=True),
+        }
+        system = load_system(resolve_config(g["system_file"], "systems"))
+        if system.n != 1:
+            raise ValueError(f"system_file: the hardware node drives one joint, {g['system_file']} has {system.n}")
+        self.actuator = system.actuator
+        declare(self, "tau_m_max", float(self.actuator.tau_m_max[0]), "motor torque limit [Nm] (clamp; hardware "
+                "limit, read-only)", read_only=True)
+        declare(self, "joint_names", topics.joint_names(1), "joint names", read_only=True)
+        self.profile = load_profile(resolve_config(g["profile_file"], "can"))
+        if int(g["bitrate"]) != self.profile.bitrate:
+            raise ValueError(f"bitrate {g['bitrate']} differs from the profile's {self.profile.bitrate} "
+                             f"({self.profile.name})")
+        self.rate_hz = float(g["rate_hz"])
+        self.T = 1.0 / self.rate_hz
+        self.rx_budget = float(g["rx_budget"])
+        self.max_step = float(g["max_step"])
+        self.tau_j_limit = float(g["tau_j_limit"]) or 3.0 * float(self.actuator.tau_m_max[0])
+        self.rt_priority = int(g["rt_priority"])
+        self.cpu_affinity = [int(c) for c in g["cpu_affinity"] if int(c) >= 0]
+        self.min_subscribers = int(g["min_subscribers"])
+        wd = int(g["watchdog_cycles"]) or max(1, int(math.ceil(0.1 * self.rate_hz)))
+        self.gate = CommandGate(1, self.actuator.tau_m_max, self.rate_hz, int(g["max_command_age"]), wd)
+        factory = bus_factory or (lambda iface, ch, br: can.Bus(interface=iface, channel=ch, bitrate=br))
+        try:
+            self.bus = factory(g["interface"], g["channel"], int(g["bitrate"]))
+        except (can.CanError, OSError, ValueError) as exc:
+            raise ValueError(f"cannot open CAN {g['interface']}:{g['channel']}: {exc}") from exc
+        silent = int(g["silent_cycles"]) or max(2, int(math.ceil(0.02 * self.rate_hz)))
+        self.jb = JointBus(self.bus, self.profile, silent_cycles=silent)
+        self.enabled = False
+        self.fault = ""
+        self._handshake: tuple[str, Handshake] | None = None
+        self._hs_result: tuple[str, bool, str] | None = None
+        self._applied = 0.0        # the motor torque sent for the current period
+        self._last_ns = -1          # stamp of the newest published state
+        self._sent_for = -2         # stamp whose answer was sent
+        self._tx = threading.Lock()
+        self._q_prev: float | None = None
+        self._seen_joint = False
+        self.counts = {"published": 0, "no_state": 0, "faults": 0, "implausible": 0, "clamped": 0}
+        self.names = list(self.get_parameter("joint_names").value)
+        self._w_link, self._w_motor = JointStateWriter(self.names), JointStateWriter(self.names)
+        q = qos.control(bool(g["qos_reliable"]))
+        qp = qos.control_pub(bool(g["qos_reliable"]))
+        self.pub_link = self.create_publisher(JointState, topics.JOINT_STATES, qp)
+        self.pub_motor = self.create_publisher(JointState, topics.MOTOR_STATES, qp)
+        self.create_subscription(JointState, topics.MOTOR_TORQUE_CMD, self._on_cmd, q)
+        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
+        self.create_service(Trigger, topics.ENABLE, self._srv_enable)
+        self.create_service(Trigger, topics.DISABLE, self._srv_disable)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="hardware-cycle", daemon=True)
+        self._thread.start()
+        self.get_logger().info(f"hardware ready: {self.profile.name} on {self.bus.channel_info} at "
+                               f"{self.rate_hz:g} Hz (disabled: call ~/enable)")
+
+    # -- commands ------------------------------------------------------------------------------
+    def _on_cmd(self, msg: JointState) -> None:
+        now = time.monotonic()
+        try:
+            cmd = TorqueCommand.from_msg(msg, 1)
+            self.gate.check(cmd)
+        except MessageError as exc:
+            self.gate.counts["rejected"] += 1
+            self.get_logger().warning(f"motor_torque_cmd refused: {exc}", throttle_duration_sec=1.0)
+            return
+        self.gate.admit(cmd, now)
+        # the answer to the newest state goes out at once and applies over this period
+        # (as the plant node applies it); the next sync then carries no command
+        with self._tx:
+            if cmd.stamp_ns == self._last_ns and self._sent_for != cmd.stamp_ns:
+                tau = self._command_value(float(cmd.tau_m[0]))
+                if self.jb.send_command(tau, 0.25 * self.T):
+                    self._sent_for, self._applied = cmd.stamp_ns, tau
+
+    def _command_value(self, tau: float | None) -> float:
+        """What may reach the motor: zero unless enabled and fault-free, clamped to tau_m_max."""
+        if not self.enabled or self.fault or self.gate.sto or tau is None:
+            return 0.0
+        lim = float(self.actuator.tau_m_max[0])
+        if abs(tau) > lim:
+            self.counts["clamped"] += 1
+            return math.copysign(lim, tau)
+        return tau
+
+    # -- faults and the handshake -----------------------------------------------------------------------
+    def _set_fault(self, reason: str) -> None:
+        if not self.fault:
+            self.counts["faults"] += 1
+            self.get_logger().error(f"fault: {reason}: zero torque, disabled (call ~/enable to resume)")
+        self.fault = reason
+        self._disable()
+
+    def _disable(self) -> None:
+        was = self.enabled
+        self.enabled = False
+        steps = self.profile.handshake.get("disable", ())
+        if steps and (was or self._handshake is None):
+            self._handshake = ("disable", Handshake(steps, self.jb, time.monotonic))
+
+    def _step_handshake(self, sample: JointSample | None) -> None:
+        if self._handshake is None:
+            return
+        what, hs = self._handshake
+        hs.update(sample)
+        if hs.done or hs.error:
+            self._handshake = None
+            ok = hs.done and not hs.error
+            if what == "enable":
+                self.enabled = ok
+                if ok:
+                    self.gate.clear_sto()
+            self._hs_result = (what, ok, hs.error or f"{what}d")
+
+    # -- the cycle ------------------------------------------------------------------------------
+    def _wait_until(self, t: float) -> None:
+        rem = t - time.monotonic()
+        if rem > 0:
+            time.sleep(rem)
+
+    def _loop(self) -> None:
+        try:
+            if self.rt_priority > 0 or self.cpu_affinity:
+                try:
+                    self.get_logger().info(f"cycle thread: {apply_realtime(self.rt_priority, self.cpu_affinity)}")
+                except RealtimeError as exc:
+                    self.get_logger().error(f"cycle thread keeps default scheduling: {exc}")
+            while self.pub_link.get_subscription_count() < self.min_subscribers and not self._stop.is_set():
+                time.sleep(0.01)
+            t_next = time.monotonic()
+            while not self._stop.is_set():
+                t_next += self.T
+                self._wait_until(t_next)
+                if time.monotonic() - t_next > self.T:
+                    self.gate.counts["overruns"] += 1
+                    t_next = time.monotonic()
+                self._cycle(t_next)
+        except Exception as exc:  # noqa: BLE001 - the context goes away under us at shutdown
+            if not self._stop.is_set():
+                self.get_logger().error(f"hardware cycle stopped: {exc!r}")
+                raise
+
+    def _cycle(self, t_tick: float) -> None:
+        g = self.gate
+        with self._lock:
+            tau = g.select()
+            if g.watchdog(tau is not None):
+                self._set_fault(f"watchdog: no acceptable command for {g.watchdog_cycles} cycles")
+            with self._tx:
+                tau_prev = self._applied  # what the joint held over the period this sync ends
+                if self._sent_for == self._last_ns and self._last_ns >= 0 and not g.sto and not self.fault:
+                    sent = None          # the answer to the last state already went out
+                else:                    # late, missing, or stopped: the command rule's choice, now
+                    sent = self._command_value(None if tau is None else float(tau[0]))
+                    self._applied = sent
+                self.jb.send_cycle(sent, budget_s=0.25 * self.T)
+            sample = self.jb.receive_state(t_tick + self.rx_budget * self.T)
+            self._step_handshake(sample)
+            g.counts["cycles"] += 1
+            if sample is None:
+                self.counts["no_state"] += 1
+                why = self.jb.silent() if self._seen_joint else ""  # before the joint ever answered: waiting
+                if why:
+                    self._set_fault(f"joint silent: {why}")
+                g.k += 1
+                return
+            self._seen_joint = True
+            why = self.jb.silent()
+            if why:
+                self._set_fault(why)
+            reason = self._implausible(sample)
+            if reason:
+                self.counts["implausible"] += 1
+                self._set_fault(f"implausible state: {reason}")
+            elif sample.faults:
+                self._set_fault(f"device fault: {', '.join(sample.faults)}")
+            v = sample.values
+            qdot = v.get("qdot", 0.0 if self._q_prev is None else (v["q"] - self._q_prev) * self.rate_hz)
+            thetadot = v.get("thetadot", 0.0)
+            tau_j = v["tau_j"] if "tau_j" in v else float(self.actuator.K_j[0]) * v["deflection"]
+            self._q_prev = v["q"]
+            ns = g.stamp()
+            g.published(ns)
+            with self._tx:
+                self._last_ns = ns
+        if reason:
+            g.k += 1
+            return
+        self.pub_motor.publish(self._w_motor.fill(ns, np.array([v["theta"]]), np.array([thetadot]),
+                                                  np.array([tau_prev])))
+        self.pub_link.publish(self._w_link.fill(ns, np.array([v["q"]]), np.array([qdot]), np.array([tau_j])))
+        self.counts["published"] += 1
+        g.k += 1
+
+    def _implausible(self, s: JointSample) -> str:
+        for k, x in s.values.items():
+            if not math.isfinite(x):
+                return f"{k} is not finite"
+        if self._q_prev is not None and abs(s.values["q"] - self._q_prev) > self.max_step:
+            return f"q jumped {s.values['q'] - self._q_prev:+.4g} rad in one cycle (limit {self.max_step:g})"
+        tj = s.values.get("tau_j")
+        if tj is not None and abs(tj) > self.tau_j_limit:
+            return f"|tau_j| = {abs(tj):.4g} Nm above {self.tau_j_limit:g}"
+        return ""
+
+    # -- services -------------------------------------------------------------------------------
+    def _run_handshake(self, what: str, timeout: float) -> tuple[bool, str]:
+        with self._lock:
+            self._hs_result = None
+            steps = self.profile.handshake.get(what, ())
+            if what == "enable":
+                self.fault = ""
+                self._q_prev = None
+            self._handshake = (what, Handshake(steps, self.jb, time.monotonic))
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < timeout:
+            r = self._hs_result
+            if r is not None and r[0] == what:
+                return r[1], r[2]
+            time.sleep(0.005)
+        return False, f"{what}: no answer within {timeout:g} s"
+
+    def _srv_enable(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        timeout = sum(s.timeout_ms for s in self.profile.handshake["enable"]) * 1e-3 + 0.5
+        ok, msg = self._run_handshake("enable", timeout)
+        res.success, res.message = ok, ("enabled after the handshake" if ok else f"not enabled: {msg}")
+        return res
+
+    def _srv_disable(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        with self._lock:
+            self.enabled = False
+        timeout = sum(s.timeout_ms for s in self.profile.handshake.get("disable", ())) * 1e-3 + 0.5
+        ok, msg = self._run_handshake("disable", timeout)
+        res.success, res.message = True, "disabled: zero motor torque" + ("" if ok else f" ({msg})")
+        return res
+
+    # -- diagnostics --------------------------------------------------------------------------------
+    def diagnostics(self) -> DiagnosticStatus:
+        level, msg = DiagnosticStatus.OK, "enabled" if self.enabled else "disabled (zero torque)"
+        if not self._seen_joint:
+            level, msg = DiagnosticStatus.WARN, "waiting for the joint to answer"
+        if self.fault:
+            level, msg = DiagnosticStatus.ERROR, f"fault: {self.fault}"
+        elif self.jb.bus_state != "active":
+            level, msg = DiagnosticStatus.WARN, f"bus {self.jb.bus_state}"
+        vals = {"profile": self.profile.name, "t": self.gate.stamp() * 1e-9, "rate_hz": self.rate_hz,
+                "enabled": self.enabled, "fault": self.fault, "bus_state": self.jb.bus_state,
+                "safe_torque_off": self.gate.sto or not self.enabled,
+                **self.gate.latency.percentiles_named("latency"), **self.gate.timing_counts(), **self.counts,
+                **{f"can_{k}": v for k, v in self.jb.counts.as_dict().items()}}
+        return status(self, level, msg, vals)
+
+    def _publish_diagnostics(self) -> None:
+        self.pub_diag.publish(diagnostics_msg(self, [self.diagnostics()]))
+
+    def close(self) -> None:
+        """Zero torque, disable, stop the cycle, close the bus, print the counters."""
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        try:
+            dis = self.profile.handshake.get("disable", ())
+            for fr, fl, v in (dis[0].set if dis else ()):
+                self.jb.set_host_field(fr, fl, v)
+            self.jb.send_cycle(0.0, budget_s=0.01)
+        except can.CanError:
+            pass
+        print_summary(self, {"t": self.gate.stamp() * 1e-9, "fault": self.fault,
+                             **self.gate.latency.percentiles_named("latency"), **self.gate.timing_counts(),
+                             **self.counts, **{f"can_{k}": v for k, v in self.jb.counts.as_dict().items()}})
+        self.bus.shutdown()
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return main_for(HardwareNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

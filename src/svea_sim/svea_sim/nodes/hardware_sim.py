@@ -1,0 +1,125 @@
+"""``hardware_sim``: the hardware node and a virtual joint in one process, on
+python-can's ``virtual`` bus (which does not cross processes): the real HAL code
+path -- profile, codec, cyclic exchange, handshake, safety -- against the
+simulated plant.  The ``virtual_joint`` node owns the device side; it takes the
+scenario's timed ``tau_ext`` like the plant node does."""
+
+from __future__ import annotations
+
+import bisect
+import os
+import sys
+from typing import Any, Sequence
+
+import can
+import numpy as np
+import rclpy
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from svea_control.core.config import load_system, resolve_config
+from svea_control.core.scenario import cycle_stamp_ns
+from svea_control.nodes.common import declare, init, spin_nodes
+from svea_control.nodes.hardware import HardwareNode
+from svea_control.rt import RealtimeError, apply_realtime
+from svea_msgs_py import qos, topics
+from svea_msgs_py.convert import MessageError, TimedSetpoint
+
+from ..plant import PlantParams
+from ..virtual_joint import FaultInjection, VirtualJoint
+
+
+class VirtualJointNode(Node):
+    """The device side (see the module docstring)."""
+
+    def __init__(self, channel: str, hardware: HardwareNode, **kwargs: Any) -> None:
+        kwargs.setdefault("namespace", topics.NAMESPACE)
+        super().__init__("virtual_joint", **kwargs)
+        q0 = declare(self, "q0", 0.0, "initial link position [rad] (at rest)", read_only=True)
+        res = declare(self, "encoder_resolution", 0.0, "encoder quantisation [rad] (before the frame's own)",
+                      lo=0.0, read_only=True)
+        sys_file = hardware.get_parameter("system_file").value
+        system = load_system(resolve_config(sys_file, "systems"))
+        self.rate_hz = hardware.rate_hz
+        self.bus = can.Bus(interface="virtual", channel=channel)
+        self.joint = VirtualJoint(self.bus, hardware.profile, system.actuator, PlantParams.from_dict(system.plant, 1),
+                                  self.rate_hz, q0=float(q0), faults=FaultInjection(), encoder_resolution=float(res))
+        # fault injection, settable at runtime (ros2 param set /svea/virtual_joint silent true)
+        for name, default, desc in (("silent", False, "stop answering"), ("fault", False, "raise the device fault"),
+                                    ("drop_rate", 0.0, "fraction of state frames dropped"),
+                                    ("wrong_dlc_rate", 0.0, "fraction of state frames sent one byte short"),
+                                    ("unknown_id_rate", 0.0, "per cycle, chance of a frame with an unknown ID"),
+                                    ("error_frame", "", "send this error frame once: bus_off, error_passive, "
+                                     "restarted")):
+            declare(self, name, default, f"fault injection: {desc}")
+        self.add_on_set_parameters_callback(self._on_params)
+        self._events: list[tuple[int, int, float]] = []
+        self._n = 0
+        self.joint.tau_ext_at = self._tau_ext_at
+        self.create_subscription(JointState, topics.TAU_EXT, self._on_tau_ext, qos.SETPOINT)
+        prio = int(declare(self, "rt_priority", 0, "SCHED_FIFO priority of the joint's thread (0: default)", lo=0,
+                           hi=99, integer=True, read_only=True))
+        self.joint.start(lambda: self._realtime(prio))
+
+    def _realtime(self, prio: int) -> None:
+        if prio > 0:
+            try:
+                self.get_logger().info(f"joint thread: {apply_realtime(prio)}")
+            except RealtimeError as exc:
+                self.get_logger().error(f"joint thread keeps default scheduling: {exc}")
+
+    def _on_params(self, params):
+        from rcl_interfaces.msg import SetParametersResult
+        f = self.joint.faults
+        for p in params:
+            if p.name == "error_frame" and p.value not in ("", "bus_off", "error_passive", "restarted"):
+                return SetParametersResult(successful=False, reason=f"error_frame: unknown {p.value!r}")
+            if p.name in ("drop_rate", "wrong_dlc_rate", "unknown_id_rate") and not 0.0 <= p.value <= 1.0:
+                return SetParametersResult(successful=False, reason=f"{p.name}: must be in [0, 1]")
+        with self.joint.lock:
+            for p in params:
+                if hasattr(f, p.name):
+                    setattr(f, p.name, p.value)
+                    if p.name == "fault" and not p.value:
+                        self.joint.clear_fault()
+        return SetParametersResult(successful=True)
+
+    def _on_tau_ext(self, msg: JointState) -> None:
+        try:
+            sp = TimedSetpoint.from_msg(msg, 1, "effort")
+        except MessageError as exc:
+            self.get_logger().warning(f"tau_ext refused: {exc}")
+            return
+        self._n += 1
+        with self.joint.lock:
+            bisect.insort(self._events, (sp.stamp_ns, self._n, float(sp.value[0])))
+
+    def _tau_ext_at(self, k: int) -> float:
+        ns = cycle_stamp_ns(k, self.rate_hz)
+        v = self.joint.tau_ext
+        while self._events and self._events[0][0] <= ns:
+            v = self._events.pop(0)[2]
+        return v
+
+    def close(self) -> None:
+        self.joint.stop()
+        self.bus.shutdown()
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    init(args)
+    # three busy threads share the GIL (cycle, virtual joint, executor): switch often
+    sys.setswitchinterval(1e-4)
+    channel = f"svea-virtual-joint-{os.getpid()}"
+    try:
+        hw = HardwareNode(bus_factory=lambda iface, ch, br: can.Bus(interface="virtual", channel=channel))
+        vj = VirtualJointNode(channel, hw)
+    except Exception as exc:  # noqa: BLE001 - a bad parameter ends the process with its reason
+        print(f"error: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    return spin_nodes([hw, vj], hw.get_parameter("executor").value)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

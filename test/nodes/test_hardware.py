@@ -1,0 +1,203 @@
+"""The hardware node through its real HAL code path against the virtual joint
+(``svea_sim hardware_sim``: hardware node + virtual joint in one process on
+python-can's virtual bus), with the real torque and impedance node processes:
+enabling only through the handshake, the same behaviour as the plant node,
+the watchdog, and injected joint faults with their documented reactions.
+
+Rate 250 Hz: the hardware node, the virtual joint, two controller processes and the test
+share two cores, and the CAN path publishes a state only after the joint answered the
+sync; at 500 Hz half the commands here miss their cycle (with the plant node too).
+Cycle counts come from message stamps.
+"""
+
+from __future__ import annotations
+
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from svea_control.core.config import resolve_config
+from svea_msgs_py import qos
+from svea_msgs_py.convert import TimedSetpoint, stamp_to_ns
+
+from graph_util import IMPEDANCE_MODULE, PLANT_MODULE, TORQUE_MODULE, wait_for, write_params
+
+RATE = 250.0
+HW_MODULE = "svea_sim.nodes.hardware_sim"
+HW = "/svea/hardware"
+
+
+def controller_at_rate(tmp_path: Path) -> Path:
+    d = yaml.safe_load(resolve_config("sim_svea_tc_df", "controllers").read_text())
+    d["signal"]["rate_hz"] = RATE
+    p = tmp_path / f"ctl_{int(RATE)}hz.yaml"
+    p.write_text(yaml.safe_dump(d, sort_keys=False))
+    return p
+
+
+def system_without_coulomb(tmp_path: Path) -> Path:
+    """Table II without the motor's Coulomb friction: its tanh regularisation is the plant's
+    stiffest time scale (10 RK4 sub-steps per 2 ms cycle); without it one sub-step does, and
+    the virtual joint, which shares a process with the hardware node, answers in time."""
+    d = yaml.safe_load(resolve_config("table2_svea", "systems").read_text())
+    d["plant"]["motor_coulomb"] = 0.0
+    p = tmp_path / "system_no_coulomb.yaml"
+    p.write_text(yaml.safe_dump(d, sort_keys=False))
+    return p
+
+
+def params(tmp_path: Path, extra: dict | None = None) -> Path:
+    ctl = str(controller_at_rate(tmp_path))
+    system = str(system_without_coulomb(tmp_path))
+    common = {"system_file": system, "controller_file": ctl, "tau_d_max_age": 5}
+    d = {"/svea/hardware": {"ros__parameters": {"rate_hz": RATE, "profile_file": "dlr_bench", "rx_budget": 0.8,
+                                                "system_file": system, "watchdog_cycles": 100,
+                                                "min_subscribers": 3}},
+         "/svea/virtual_joint": {"ros__parameters": {"q0": 0.0}},
+         "/svea/plant": {"ros__parameters": {"mode": "realtime", "rate_hz": RATE, "q0": [0.0], "system_file": system,
+                                             "watchdog_cycles": 100, "min_subscribers": 3}},
+         "/svea/torque_controller": {"ros__parameters": dict(common)},
+         "/svea/impedance_controller": {"ros__parameters": dict(common, q_d=[0.0])}}
+    for node, vals in (extra or {}).items():
+        d[f"/svea/{node}"]["ros__parameters"].update(vals)
+    return write_params(tmp_path / "params.yaml", d)
+
+
+def call(ros, srv: str, timeout: float = 10.0) -> Trigger.Response:
+    c = ros.node.create_client(Trigger, srv)
+    assert c.wait_for_service(timeout_sec=timeout), srv
+    return ros.result(c.call_async(Trigger.Request()), timeout)
+
+
+def set_param(ros, node: str, name: str, value) -> None:
+    c = ros.node.create_client(SetParameters, f"{node}/set_parameters")
+    assert c.wait_for_service(timeout_sec=10.0)
+    req = SetParameters.Request()
+    req.parameters = [Parameter(name, value=value).to_parameter_msg()]
+    res = ros.result(c.call_async(req), 10.0)
+    assert res.results[0].successful, res.results[0].reason
+
+
+def k_of(msg) -> int:
+    return int(round(stamp_to_ns(msg.header.stamp) * RATE * 1e-9))
+
+
+class Graph:
+    def __init__(self, procs, ros, tmp_path: Path, source: str, extra: dict | None = None) -> None:
+        self.procs, self.ros = procs, ros
+        args = ["--params-file", str(params(tmp_path, extra))]
+        self.link = ros.collect(JointState, "joint_states", qos.RECORD)
+        self.motor = ros.collect(JointState, "motor_states", qos.RECORD)
+        self.qd = ros.publisher(JointState, "q_d", qos.SETPOINT)
+        self.torque = procs.start("torque_controller", TORQUE_MODULE, args)
+        self.imp = procs.start("impedance_controller", IMPEDANCE_MODULE, args)
+        self.src = procs.start(source, HW_MODULE if source == "hardware" else PLANT_MODULE, args)
+
+    def last_k(self) -> int:
+        return max((k_of(m) for _, m in self.ros.snapshot(self.link)), default=-1)
+
+    def wait_k(self, k: int, timeout: float = 30.0) -> None:
+        try:
+            wait_for(lambda: self.last_k() >= k, timeout, 0.05, f"cycle {k}")
+        except BaseException:
+            print(self.procs.describe())
+            raise
+
+    def step_response(self, k_step: int, cycles: int) -> np.ndarray:
+        """q over ``cycles`` after a q_d step to -0.2 scheduled at cycle k_step."""
+        self.qd.publish(TimedSetpoint(int(round(k_step * 1e9 / RATE)), np.array([-0.2])).to_msg(["joint1"], "position"))
+        self.wait_k(k_step + cycles, timeout=cycles / RATE * 4 + 20)
+        q = {k_of(m): m.position[0] for _, m in self.ros.snapshot(self.link)}
+        return np.array([q.get(k, np.nan) for k in range(k_step, k_step + cycles)])
+
+
+def test_hardware_graph_matches_the_plant_node(domain, procs, ros, tmp_path):
+    hw = Graph(procs, ros, tmp_path, "hardware")
+    hw.wait_k(50)
+    assert call(ros, f"{HW}/enable").success
+    k0 = hw.last_k() + 100
+    q_hw = hw.step_response(k0, 375)
+    codes = procs.stop()
+    assert all(c == 0 for c in codes.values()), (codes, procs.describe())
+    # the plant node, same controllers, same step (a fresh graph in the same domain)
+    pl = Graph(procs, ros, tmp_path, "plant")
+    pl.wait_k(k0 - 10)
+    q_pl = pl.step_response(k0, 375)
+    assert procs.stop()
+    ok = np.isfinite(q_hw) & np.isfinite(q_pl)
+    # a cycle whose state frames miss the receive budget is skipped (counted as no_state); with
+    # three processes on two cores that is a few per cent of the cycles here
+    assert ok.mean() > 0.85, (np.isfinite(q_hw).mean(), np.isfinite(q_pl).mean())
+    d = np.abs(q_hw[ok] - q_pl[ok])
+    # stated tolerance: both run against the wall clock on a shared machine, so which
+    # commands arrive a cycle late differs between the runs
+    rms = float(np.sqrt(np.mean(d ** 2)))
+    assert np.max(d) < 0.04 and rms < 0.01, f"max |q_hw - q_plant| = {np.max(d):.4g} rad, rms {rms:.4g} rad"
+    assert abs(q_hw[ok][-1] + 0.2) < 2e-3 and abs(q_pl[ok][-1] + 0.2) < 2e-3
+
+
+def test_enable_only_through_the_handshake_and_watchdog(domain, procs, ros, tmp_path):
+    g = Graph(procs, ros, tmp_path, "hardware")
+    g.wait_k(100)
+    # commands arrive, but a disabled joint gets zero torque
+    d = ros.wait_diag(HW, lambda d: d.get("answers", 0) > 20, timeout=20.0)
+    assert d["enabled"] is False
+    assert all(m.effort[0] == 0.0 for _, m in ros.snapshot(g.motor))
+    res = call(ros, f"{HW}/enable")
+    assert res.success and res.message == "enabled after the handshake"
+    g.qd.publish(TimedSetpoint(0, np.array([-0.2])).to_msg(["joint1"], "position"))
+    k1 = g.last_k() + 100
+    g.wait_k(k1)
+    assert max(abs(m.effort[0]) for _, m in ros.snapshot(g.motor)) > 1.0
+    # kill the torque node: the watchdog zeroes the torque and disables within its 100 cycles
+    g.torque.popen.send_signal(signal.SIGKILL)
+    t_kill = g.last_k()
+    g.wait_k(t_kill + 200)
+    d = ros.wait_diag(HW, lambda d: d.get("watchdog_trips", 0) >= 1, timeout=10.0)
+    assert d["enabled"] is False and "watchdog" in d["fault"]
+    late = [(k_of(m), m.effort[0]) for _, m in ros.snapshot(g.motor) if k_of(m) > t_kill + 100 + 20]
+    assert late and all(e == 0.0 for _, e in late)
+    assert g.src.alive()
+
+
+def test_joint_faults_are_reported_and_recovered(domain, procs, ros, tmp_path):
+    g = Graph(procs, ros, tmp_path, "hardware")
+    g.wait_k(50)
+    assert call(ros, f"{HW}/enable").success
+    # corrupted and unknown frames: counted and dropped, the node keeps going
+    set_param(ros, "/svea/virtual_joint", "wrong_dlc_rate", 0.05)
+    set_param(ros, "/svea/virtual_joint", "unknown_id_rate", 0.5)
+    d = ros.wait_diag(HW, lambda d: d.get("can_bad_dlc", 0) > 5 and d.get("can_unknown_id", 0) > 20, timeout=15.0)
+    set_param(ros, "/svea/virtual_joint", "wrong_dlc_rate", 0.0)
+    set_param(ros, "/svea/virtual_joint", "unknown_id_rate", 0.0)
+    # a silent joint: fault within the bound, zero torque, still running
+    set_param(ros, "/svea/virtual_joint", "silent", True)
+    d = ros.wait_diag(HW, lambda d: "joint silent" in str(d.get("fault", "")), timeout=10.0)
+    assert d["enabled"] is False
+    set_param(ros, "/svea/virtual_joint", "silent", False)
+    # the re-enable path: the joint answers again, ~/enable runs the handshake again
+    ros.wait_diag(HW, lambda d: d.get("published", 0) > 0, timeout=5.0)
+    res = call(ros, f"{HW}/enable")
+    assert res.success, res.message
+    # a device fault indication: fault, disabled; enable refused while it persists
+    set_param(ros, "/svea/virtual_joint", "fault", True)
+    d = ros.wait_diag(HW, lambda d: "device fault" in str(d.get("fault", "")), timeout=10.0)
+    res = call(ros, f"{HW}/enable")
+    assert not res.success and "timed out" in res.message
+    set_param(ros, "/svea/virtual_joint", "fault", False)
+    assert call(ros, f"{HW}/enable").success
+    # bus-off error frame: counted and reported
+    set_param(ros, "/svea/virtual_joint", "error_frame", "bus_off")
+    d = ros.wait_diag(HW, lambda d: d.get("can_bus_off", 0) >= 1, timeout=10.0)
+    assert "bus-off" in str(d.get("fault", "")) or d.get("bus_state") == "bus_off"
+    assert all(p.alive() for p in procs.procs), procs.describe()
+    codes = procs.stop()
+    assert all(c == 0 for c in codes.values()), (codes, procs.describe())
