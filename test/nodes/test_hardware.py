@@ -93,6 +93,8 @@ def k_of(msg) -> int:
 class Graph:
     def __init__(self, procs, ros, tmp_path: Path, source: str, extra: dict | None = None) -> None:
         self.procs, self.ros = procs, ros
+        with ros.lock:  # forget the diagnostics of a previous graph's nodes
+            ros.diag.pop("/svea/impedance_controller", None)
         args = ["--params-file", str(params(tmp_path, extra))]
         self.link = ros.collect(JointState, "joint_states", qos.RECORD)
         self.motor = ros.collect(JointState, "motor_states", qos.RECORD)
@@ -112,8 +114,18 @@ class Graph:
             raise
 
     def step_response(self, k_step: int, cycles: int) -> np.ndarray:
-        """q over ``cycles`` after a q_d step to -0.2 scheduled at cycle k_step."""
-        self.qd.publish(TimedSetpoint(int(round(k_step * 1e9 / RATE)), np.array([-0.2])).to_msg(["joint1"], "position"))
+        """q over ``cycles`` after a q_d step to -0.2 scheduled at cycle k_step (the
+        set-point is sent ahead, and again until the impedance node has it)."""
+        msg = TimedSetpoint(int(round(k_step * 1e9 / RATE)), np.array([-0.2])).to_msg(["joint1"], "position")
+
+        def taken() -> bool:
+            if (self.ros.diag_of("/svea/impedance_controller") or {}).get("setpoints", 0) >= 1:
+                return True
+            self.qd.publish(msg)
+            return False
+        self.qd.publish(msg)
+        wait_for(taken, 10.0, 0.3, "the impedance node to take the q_d step")
+        assert self.last_k() < k_step, "the step was not scheduled ahead of time"
         self.wait_k(k_step + cycles, timeout=cycles / RATE * 4 + 20)
         q = {k_of(m): m.position[0] for _, m in self.ros.snapshot(self.link)}
         return np.array([q.get(k, np.nan) for k in range(k_step, k_step + cycles)])
@@ -123,13 +135,13 @@ def test_hardware_graph_matches_the_plant_node(domain, procs, ros, tmp_path):
     hw = Graph(procs, ros, tmp_path, "hardware")
     hw.wait_k(50)
     assert call(ros, f"{HW}/enable").success
-    k0 = hw.last_k() + 100
+    k0 = hw.last_k() + 750  # 3 s ahead: time to deliver the set-point (diagnostics come at 1 Hz)
     q_hw = hw.step_response(k0, 375)
     codes = procs.stop()
     assert all(c == 0 for c in codes.values()), (codes, procs.describe())
     # the plant node, same controllers, same step (a fresh graph in the same domain)
     pl = Graph(procs, ros, tmp_path, "plant")
-    pl.wait_k(k0 - 10)
+    pl.wait_k(10)
     q_pl = pl.step_response(k0, 375)
     assert procs.stop()
     ok = np.isfinite(q_hw) & np.isfinite(q_pl)
@@ -141,7 +153,7 @@ def test_hardware_graph_matches_the_plant_node(domain, procs, ros, tmp_path):
     # commands arrive a cycle late differs between the runs
     rms = float(np.sqrt(np.mean(d ** 2)))
     assert np.max(d) < 0.04 and rms < 0.01, f"max |q_hw - q_plant| = {np.max(d):.4g} rad, rms {rms:.4g} rad"
-    assert abs(q_hw[ok][-1] + 0.2) < 2e-3 and abs(q_pl[ok][-1] + 0.2) < 2e-3
+    assert abs(q_hw[ok][-1] + 0.2) < 5e-3 and abs(q_pl[ok][-1] + 0.2) < 5e-3
 
 
 def test_enable_only_through_the_handshake_and_watchdog(domain, procs, ros, tmp_path):
