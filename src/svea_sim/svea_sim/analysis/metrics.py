@@ -150,21 +150,26 @@ def energy_check(run: RunData, K_p: np.ndarray, tol_abs: float = 0.02, tol_rel: 
     return EnergyCheck(generated, tol, bool(generated <= tol), port_total, segs, run.t, curve)
 
 
+def ffill(a: np.ndarray) -> np.ndarray:
+    """Copy of ``a`` (K, N) with non-finite rows filled by the previous finite sample
+    (leading gaps by the first one)."""
+    a = a.copy()
+    for j in range(a.shape[1]):
+        col = a[:, j]
+        bad = ~np.isfinite(col)
+        if bad.any() and (~bad).any():
+            idx = np.where(~bad, np.arange(col.size), 0)
+            np.maximum.accumulate(idx, out=idx)
+            col[:] = col[idx]
+            first = int(np.flatnonzero(~bad)[0])
+            col[:first] = col[first]
+    return a
+
+
 def to_sim_result(run: RunData) -> SimResult:
     """The run as a SimResult (gaps filled with the previous sample) for the offline
     simulator's metrics and plots."""
-    def fill(a: np.ndarray) -> np.ndarray:
-        a = a.copy()
-        for j in range(a.shape[1]):
-            col = a[:, j]
-            bad = ~np.isfinite(col)
-            if bad.any() and (~bad).any():
-                idx = np.where(~bad, np.arange(col.size), 0)
-                np.maximum.accumulate(idx, out=idx)
-                col[:] = col[idx]
-                first = int(np.flatnonzero(~bad)[0])
-                col[:first] = col[first]
-        return a
+    fill = ffill
     q = fill(run.q)
     qdot = fill(run.qdot)
     qddot = np.gradient(qdot, run.t, axis=0) if run.t.size > 1 else np.zeros_like(qdot)

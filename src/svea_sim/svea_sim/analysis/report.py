@@ -15,7 +15,7 @@ from svea_control.core.params import ImpedanceGains
 from ..metrics import collision_verdict
 from ..plant import PlantParams
 from .ideal import ideal_impedance_response
-from .metrics import energy_check, q_d_steps, saturation_fraction, step_response, to_sim_result, tracking
+from .metrics import energy_check, ffill, q_d_steps, saturation_fraction, step_response, to_sim_result, tracking
 from .run import RunData
 
 
@@ -73,7 +73,7 @@ def analyze(run: RunData, joint: int = 0) -> dict[str, Any]:
     if ok.size > 1:
         i0 = int(ok[0])
         sl = slice(i0, None)
-        qd = _ffill(run.q_d[sl])
+        qd = ffill(run.q_d[sl])
         q_id, _ = ideal_impedance_response(run.t[sl], run.q[i0], run.qdot[i0], qd, run.tau_ext[sl], gains,
                                            plant, run.system.gravity)
         err = run.q[sl] - q_id
@@ -115,18 +115,6 @@ def analyze(run: RunData, joint: int = 0) -> dict[str, Any]:
     res["timing"] = timing(run)
     res["messages"] = run.counts
     return res
-
-
-def _ffill(a: np.ndarray) -> np.ndarray:
-    a = a.copy()
-    for j in range(a.shape[1]):
-        col = a[:, j]
-        bad = ~np.isfinite(col)
-        if bad.any() and (~bad).any():
-            idx = np.where(~bad, np.arange(col.size), 0)
-            np.maximum.accumulate(idx, out=idx)
-            col[:] = col[idx]
-    return a
 
 
 def _cut(sim, mask):

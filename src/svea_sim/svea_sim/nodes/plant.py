@@ -45,8 +45,8 @@ from svea_control.core.config import resolve_config, system_from_dict
 from svea_control.core.config import load_yaml
 from svea_control.core.signals import quantize
 from svea_control.nodes.common import declare, diagnostics_msg, main_for, print_summary, status
+from svea_control.nodes.command_gate import CommandGate
 from svea_control.rt import RealtimeError, apply_realtime
-from svea_control.timing import LatencyWindow
 from svea_msgs_py import qos, topics
 from svea_msgs_py.convert import JointStateWriter, LinkState, MessageError, MotorState, TimedSetpoint, TorqueCommand, ns_to_stamp
 
@@ -169,20 +169,13 @@ class PlantNode(Node):
                 self._add_tau_ext(ns, val)
 
         self.x = self.plant.rest_state(np.asarray(g["q0"], dtype=float))
-        self.k = 0
+        # the command rule, shared with the hardware node: k, sto, standby, counts, latency live there
+        self.gate = CommandGate(n, self.actuator.tau_m_max, self.rate_hz, self.max_age, self.watchdog_cycles)
+        self.counts = self.gate.counts
+        self.latency = self.gate.latency
         self.tau_m = np.zeros(n)
-        self.sto = False          # safe torque off latched by the watchdog or ~/disable
-        self.standby = True       # no command received yet
         self.finished = False
         self._lock = threading.Lock()
-        self._cmd: TorqueCommand | None = None     # newest accepted command
-        self._pub_time: dict[int, float] = {}      # stamp -> monotonic publish time
-        self._answered: set[int] = set()
-        self._last_good_k = 0
-        self._k_first = 0
-        self.latency = LatencyWindow(20000)
-        self.counts = {"cycles": 0, "answers": 0, "on_time": 0, "not_on_time": 0, "stale": 0, "rejected": 0,
-                       "watchdog_trips": 0, "overruns": 0}
 
         q = qos.control(bool(g["qos_reliable"]))
         qp = qos.control_pub(bool(g["qos_reliable"]))
@@ -234,27 +227,12 @@ class PlantNode(Node):
         now = time.monotonic()
         try:
             cmd = TorqueCommand.from_msg(msg, self.n)
-            if np.any(np.abs(cmd.tau_m) > self.actuator.tau_m_max):
-                raise MessageError(f"effort: |tau_m| above tau_m_max {self.actuator.tau_m_max.tolist()}: "
-                                   f"{cmd.tau_m.tolist()}")
-            if cmd.stamp_ns > self.stamp():
-                raise MessageError(f"header.stamp {cmd.stamp_ns} ns answers a state not published yet "
-                                   f"(plant time {self.stamp()} ns)")
+            self.gate.check(cmd)
         except MessageError as exc:
             self.counts["rejected"] += 1
             self.get_logger().warning(f"motor_torque_cmd refused: {exc}", throttle_duration_sec=1.0)
             return
-        with self._lock:
-            t_pub = self._pub_time.get(cmd.stamp_ns)
-            if t_pub is not None and cmd.stamp_ns not in self._answered:
-                self._answered.add(cmd.stamp_ns)
-                self.counts["answers"] += 1
-                self.latency.add(now - t_pub)
-            if self._cmd is None or cmd.stamp_ns > self._cmd.stamp_ns:
-                self._cmd = cmd
-            if self.standby:
-                self.standby = False
-                self._k_first = self.k
+        self.gate.admit(cmd, now)
         if self.mode == "lockstep":
             self._lockstep_step(cmd)
 
@@ -262,17 +240,19 @@ class PlantNode(Node):
     def stamp(self, k: int | None = None) -> int:
         return cycle_stamp_ns(self.k if k is None else k, self.rate_hz)
 
+    # the gate's state, under the names the plant's cycle code uses
+    k = property(lambda self: self.gate.k, lambda self, v: setattr(self.gate, "k", v))
+    sto = property(lambda self: self.gate.sto, lambda self, v: setattr(self.gate, "sto", v))
+    standby = property(lambda self: self.gate.standby, lambda self, v: setattr(self.gate, "standby", v))
+    _last_good_k = property(lambda self: self.gate.last_good_k, lambda self, v: setattr(self.gate, "last_good_k", v))
+    _k_first = property(lambda self: self.gate.k_first, lambda self, v: setattr(self.gate, "k_first", v))
+
     def _publish_state(self) -> None:
         x, ns = self.x, self.stamp()
         tj = self.plant.tau_j(x)
         link = LinkState(ns, quantize(x[0], self.enc_res), x[1].copy(), quantize(tj, self.tj_res))
         motor = MotorState(ns, quantize(x[2], self.enc_res), x[3].copy(), self.tau_m.copy())
-        with self._lock:
-            self._pub_time[ns] = time.monotonic()
-            if len(self._pub_time) > 4 * (self.max_age + 2) + 64:
-                for old in sorted(self._pub_time)[: len(self._pub_time) // 2]:
-                    self._pub_time.pop(old, None)
-                    self._answered.discard(old)
+        self.gate.published(ns)
         self._publish_msgs(link, motor)
 
     def _publish_msgs(self, link: LinkState, motor: MotorState) -> None:
@@ -304,29 +284,12 @@ class PlantNode(Node):
             self.finished = True
 
     def _select_command(self) -> np.ndarray | None:
-        """Realtime rule: the newest command not older than max_command_age cycles
-        (zeros in standby; None when the newest is stale: refused for this cycle)."""
-        prev = self.stamp(self.k - 1) if self.k > 0 else None
-        with self._lock:
-            cmd = self._cmd
-            answered_prev = prev is not None and prev in self._answered
-        if cmd is None or self.standby:
-            return np.zeros(self.n)
-        age = self.k - int(round(cmd.stamp_ns * self.rate_hz * 1e-9)) - 1
-        if prev is not None:
-            self.counts["on_time" if answered_prev and cmd.stamp_ns == prev else "not_on_time"] += 1
-        if age > self.max_age:
-            self.counts["stale"] += 1
-            return None
-        self._last_good_k = self.k
-        return cmd.tau_m
+        """Realtime rule (:meth:`CommandGate.select`): the newest command not older than
+        max_command_age cycles (zeros in standby; None when the newest is stale)."""
+        return self.gate.select()
 
     def _watchdog(self, have_command: bool) -> None:
-        if self.standby or self.sto:
-            return
-        if not have_command and self.k - self._last_good_k >= self.watchdog_cycles:
-            self.sto = True
-            self.counts["watchdog_trips"] += 1
+        if self.gate.watchdog(have_command):
             self.get_logger().error(f"watchdog: no acceptable command for {self.watchdog_cycles} cycles: "
                                     "safe torque off (call ~/enable to resume)")
 
@@ -495,20 +458,10 @@ class PlantNode(Node):
         return status(self, level, msg, vals)
 
     def timing_counts(self) -> dict[str, Any]:
-        """Counters plus derived late / missing numbers.
-
-        A cycle's command is *on time* if it arrived before the next tick; *missing*
-        if it never arrived (published states minus answers, less the one in
-        flight); *late* otherwise.
-        """
-        c = dict(self.counts)
-        published = (self.k - self._k_first + 1) if not self.standby else 0
-        missing = max(0, published - c["answers"] - 1)
-        late = max(0, c["not_on_time"] - missing)
-        decided = c["on_time"] + c["not_on_time"]
-        c.update(missing=missing, late=late, late_fraction=late / decided if decided else 0.0,
-                 missing_fraction=missing / decided if decided else 0.0)
-        return c
+        """Counters plus derived late / missing numbers (:meth:`CommandGate.timing_counts`):
+        a cycle's command is *on time* if it arrived before the next tick; *missing* if
+        it never arrived; *late* otherwise."""
+        return self.gate.timing_counts()
 
     def _publish_diagnostics(self) -> None:
         self.pub_diag.publish(diagnostics_msg(self, [self.diagnostics()]))
