@@ -59,6 +59,8 @@ def params(tmp_path: Path, extra: dict | None = None) -> Path:
     system = str(system_without_coulomb(tmp_path))
     common = {"system_file": system, "controller_file": ctl, "tau_d_max_age": 5}
     d = {"/svea/hardware": {"ros__parameters": {"rate_hz": RATE, "profile_file": "dlr_bench", "rx_budget": 0.8,
+                                                # 200 ms: CI load starves this process for a few cycles at times
+                                                "silent_cycles": 50,
                                                 "system_file": system, "watchdog_cycles": 100,
                                                 "min_subscribers": 3}},
          "/svea/virtual_joint": {"ros__parameters": {"q0": 0.0}},
@@ -137,6 +139,7 @@ def test_hardware_graph_matches_the_plant_node(domain, procs, ros, tmp_path):
     assert call(ros, f"{HW}/enable").success
     k0 = hw.last_k() + 750  # 3 s ahead: time to deliver the set-point (diagnostics come at 1 Hz)
     q_hw = hw.step_response(k0, 375)
+    hw_diag = ros.diag_of(HW)
     codes = procs.stop()
     assert all(c == 0 for c in codes.values()), (codes, procs.describe())
     # the plant node, same controllers, same step (a fresh graph in the same domain)
@@ -152,7 +155,8 @@ def test_hardware_graph_matches_the_plant_node(domain, procs, ros, tmp_path):
     # stated tolerance: both run against the wall clock on a shared machine, so which
     # commands arrive a cycle late differs between the runs
     rms = float(np.sqrt(np.mean(d ** 2)))
-    assert np.max(d) < 0.04 and rms < 0.01, f"max |q_hw - q_plant| = {np.max(d):.4g} rad, rms {rms:.4g} rad"
+    assert np.max(d) < 0.04 and rms < 0.01, (f"max |q_hw - q_plant| = {np.max(d):.4g} rad, rms {rms:.4g} rad; "
+                                             f"hardware: {hw_diag}")
     assert abs(q_hw[ok][-1] + 0.2) < 5e-3 and abs(q_pl[ok][-1] + 0.2) < 5e-3
 
 
