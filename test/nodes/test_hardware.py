@@ -221,3 +221,33 @@ def test_joint_faults_are_reported_and_recovered(domain, procs, ros, tmp_path):
     assert all(p.alive() for p in procs.procs), procs.describe()
     codes = procs.stop()
     assert all(c == 0 for c in codes.values()), (codes, procs.describe())
+
+
+def test_main_scenario_through_the_hardware_graph_matches_the_plant_node(domain, tmp_path):
+    """svea-bringup --hardware: the main scenario (q_d steps, the 10 Nm push, the step into
+    the end stop) through hardware node + virtual joint, against the plant-node bring-up."""
+    import svea_sim.bringup as bringup
+    from svea_sim.bringup import RunConfig
+
+    ctl, system = str(controller_at_rate(tmp_path)), str(system_without_coulomb(tmp_path))
+    runs = {}
+    for name, hw in (("hardware", True), ("plant", False)):
+        out = tmp_path / name
+        s = bringup.run(RunConfig(mode="realtime", rate_hz=RATE, system=system, controller=ctl, out=out,
+                                  hardware=hw, timeout=120.0, extra={"torque_controller": {"tau_d_max_age": 5}}),
+                        log=lambda *_: None)
+        logs = "\n".join(f"--- {p.name}\n{p.read_text()[-2000:]}" for p in sorted(out.glob("*.log")))
+        assert s["completed"] and s["clean_shutdown"], (s["exit_codes"], logs)
+        runs[name] = (s, dict(np.load(out / "recording.npz")))
+    (s_hw, r_hw), (s_pl, r_pl) = runs["hardware"], runs["plant"]
+    assert "/svea/hardware" in s_hw["nodes"] and s_hw["nodes"]["/svea/hardware"]["fault"] == ""
+    assert s_hw["stable_after_collision"] and s_pl["stable_after_collision"]
+    n = min(len(r_hw["q"]), len(r_pl["q"]))
+    d = np.abs(r_hw["q"][:n, 0] - r_pl["q"][:n, 0])
+    rms = float(np.sqrt(np.mean(d ** 2)))
+    # stated tolerance: both against the wall clock; which commands come a cycle late differs
+    assert rms < 0.01 and np.max(d) < 0.05, (rms, float(np.max(d)))
+    # the push held the link away from q_d by tau_ext / K_p = 0.1 rad in both
+    t = np.arange(n) / RATE
+    push = (t > 3.5) & (t < 4.0)
+    assert np.allclose(r_hw["q"][:n][push, 0], -0.1, atol=0.01) and np.allclose(r_pl["q"][:n][push, 0], -0.1, atol=0.01)

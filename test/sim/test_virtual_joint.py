@@ -178,3 +178,15 @@ def test_enobufs_is_retried_within_the_cycle(rig_factory) -> None:
     rig = rig_factory("dlr_bench", host_bus=lambda ch: Full(channel=ch))
     s = rig.cycle(0.0)
     assert s is not None and rig.jb.counts.enobufs_retries == 3 and rig.jb.counts.tx_failed == 0
+
+
+def test_an_answer_after_the_deadline_is_never_the_next_cycles_state(rig_factory) -> None:
+    """Frames answering an earlier sync that arrive after its deadline are drained at the
+    next cycle's start: taking them would shift every later state by a cycle."""
+    rig = rig_factory("dlr_bench", FaultInjection(delay_s=0.02))
+    assert rig.cycle(0.0, wait=0.002) is None          # the answer comes 20 ms late
+    time.sleep(0.04)
+    rig.joint.faults.delay_s = 0.0
+    s = rig.cycle(0.0)
+    assert s is not None and rig.jb.counts.late_frames == 3
+    assert s.raw["joint_torque.counter"] == rig.jb.k - 1 or s.raw["joint_torque.counter"] == rig.jb.k

@@ -47,6 +47,7 @@ NODE_MODULES = {
     "torque_controller": "svea_control.nodes.torque_controller",
     "impedance_controller": "svea_control.nodes.impedance_controller",
     "recorder": "svea_control.nodes.recorder",
+    "hardware": "svea_sim.nodes.hardware_sim",   # the hardware node on a virtual joint (CAN HAL path)
 }
 MCAP_NAME = "run.mcap"
 LINK_GRACE_S = 0.5
@@ -74,6 +75,8 @@ class RunConfig:
     mcap: bool = True          # the recorder node writes out/run.mcap
     scenario_driver: bool = True   # realtime: run() plays the scenario with a driver node (a joint_states reader)
     rt_priority: int = 0
+    hardware: bool = False     # the hardware node + virtual joint (hardware_sim) instead of the plant node
+    can_profile: str = "dlr_bench"
     cpu_affinity: list[int] = field(default_factory=list)
     namespace: str = "/svea"
     timeout: float | None = None
@@ -115,6 +118,15 @@ def node_parameters(cfg: RunConfig) -> dict[str, dict[str, Any]]:
         plant["min_subscribers"] = int(cfg.record) + int(cfg.mcap) + driver
     ns = cfg.namespace.rstrip("/")
     out = {f"{ns}/plant": plant, f"{ns}/torque_controller": torque, f"{ns}/impedance_controller": imp}
+    if cfg.hardware:
+        if lock or cfg.composed:
+            raise ConfigError("--hardware", "the CAN path runs in realtime, as separate processes")
+        out.pop(f"{ns}/plant")
+        out[f"{ns}/hardware"] = {k: plant[k] for k in ("system_file", "executor", "rate_hz", "min_subscribers")
+                                 if k in plant} | {"profile_file": cfg.can_profile,
+                                                   **{k: plant[k] for k in ("rt_priority", "cpu_affinity")
+                                                      if k in plant}}
+        out[f"{ns}/virtual_joint"] = {"q0": float(scen.q0[0])}
     if cfg.mcap:
         out[f"{ns}/recorder"] = {"output": str(cfg.out / MCAP_NAME), "scenario_file": scnp, "executor": cfg.executor}
     for node, extra in cfg.extra.items():
@@ -154,7 +166,8 @@ def start_children(cfg: RunConfig, params_file: Path, env: dict[str, str]) -> li
     for f in cfg.params_files:
         extra += ["--params-file", str(f)]
     groups = ([("stack", "svea_sim.nodes.composed")] if cfg.composed else
-              [(n, NODE_MODULES[n]) for n in ("torque_controller", "impedance_controller", "plant")])
+              [(n, NODE_MODULES[n]) for n in ("torque_controller", "impedance_controller",
+                                                "hardware" if cfg.hardware else "plant")])
     if cfg.mcap:
         groups = [("recorder", NODE_MODULES["recorder"])] + groups
     children = []
@@ -336,7 +349,9 @@ def run(cfg: RunConfig, log=print) -> dict[str, Any]:
     driver = None
     if not lock:
         driver = ScenarioDriver(scen, namespace=cfg.namespace,
-                                parameter_overrides=[_param("lead", cfg.lead), _param("joints", system.n)])
+                                # with --hardware, time to enable the joint before the scenario starts
+                                parameter_overrides=[_param("lead", max(cfg.lead, 2.0) if cfg.hardware else cfg.lead),
+                                                     _param("joints", system.n)])
         nodes.append(driver)
     ex = make_executor("events")
     for nd in nodes:
@@ -354,6 +369,8 @@ def run(cfg: RunConfig, log=print) -> dict[str, Any]:
     wall0 = time.monotonic()
     children = start_children(cfg, params_file, env)
     log(f"started {', '.join(f'{c.name} (pid {c.proc.pid})' for c in children)}; {cfg.mode} at {cfg.rate_hz:g} Hz")
+    if cfg.hardware:
+        log(enable_hardware(observer, cfg.namespace))
     timeout = cfg.timeout if cfg.timeout is not None else 120.0 + (60.0 if lock else 3.0) * scen.duration
     end_ns = None
     ok_end = False
@@ -412,6 +429,20 @@ def run(cfg: RunConfig, log=print) -> dict[str, Any]:
     return summary
 
 
+def enable_hardware(node: Any, namespace: str, timeout: float = 30.0) -> str:
+    """Call the hardware node's ~/enable (its handshake) from ``node`` (spun elsewhere)."""
+    from std_srvs.srv import Trigger
+    cli = node.create_client(Trigger, f"{namespace.rstrip('/')}/hardware/enable")
+    if not cli.wait_for_service(timeout_sec=timeout):
+        return "hardware: ~/enable did not appear"
+    fut = cli.call_async(Trigger.Request())
+    t0 = time.monotonic()
+    while not fut.done() and time.monotonic() - t0 < timeout:
+        time.sleep(0.01)
+    res = fut.result() if fut.done() else None
+    return f"hardware: {res.message}" if res is not None else "hardware: ~/enable gave no answer"
+
+
 def _param(name: str, value: Any):
     from rclpy.parameter import Parameter
     return Parameter(name, value=value)
@@ -431,7 +462,7 @@ def _clean(obj: Any) -> Any:
 
 def format_summary(s: dict[str, Any]) -> str:
     """Human-readable lines of a run summary."""
-    p = s.get("nodes", {}).get("/svea/plant", {})
+    p = s.get("nodes", {}).get("/svea/plant") or s.get("nodes", {}).get("/svea/hardware", {})
     dep = ("composed, direct calls" if s.get("direct") else "composed, one executor") if s["composed"] else \
         "separate processes"
     lines = [f"run: {s['mode']} at {s['rate_hz']:g} Hz, {dep}, "
@@ -470,10 +501,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--cpu", type=int, action="append", default=[], help="pin the plant's cycle thread (repeatable)")
     p.add_argument("--no-record", action="store_true", help="observe timing only (lighter)")
     p.add_argument("--no-mcap", action="store_true", help="do not start the MCAP recorder")
+    p.add_argument("--hardware", action="store_true",
+                   help="the hardware node over CAN with a virtual joint instead of the plant node (realtime)")
+    p.add_argument("--can-profile", default="dlr_bench", help="with --hardware: the CAN profile")
     a = p.parse_args(argv)
     cfg = RunConfig(mode=a.mode, rate_hz=a.rate, system=a.system, controller=a.controller, scenario=a.scenario,
                     duration=a.duration, composed=a.composed or a.direct, direct=a.direct, executor=a.executor, out=Path(a.out),
-                    params_files=a.params_file, record=not a.no_record, mcap=not a.no_mcap, rt_priority=a.rt_priority,
+                    params_files=a.params_file, record=not a.no_record, mcap=not a.no_mcap, hardware=a.hardware,
+                    can_profile=a.can_profile, rt_priority=a.rt_priority,
                     cpu_affinity=a.cpu)
     try:
         s = run(cfg)

@@ -59,6 +59,7 @@ class BusCounts:
     enobufs_retries: int = 0
     tx_failed: int = 0
     incomplete_cycles: int = 0
+    late_frames: int = 0
     counter_mismatch: int = 0
     clipped: int = 0
     heartbeats: int = 0
@@ -179,6 +180,11 @@ class JointBus:
         """Start cycle k+1: sync (if any), then every cyclic host frame; the command
         frame carries ``tau_m``, or is left out with ``tau_m=None`` (it was sent
         already this period by :meth:`send_command`)."""
+        # whatever is still queued answered an earlier sync (it came after that cycle's
+        # deadline): taken for its status and heartbeats, but never as this cycle's state
+        before = len(self._cycle.got)
+        self.drain()
+        self.counts.late_frames += len(self._cycle.got) - before
         with self._tx_lock:
             self.k += 1
             self._cycle = _Cycle(self.k)
@@ -284,7 +290,10 @@ class JointBus:
     def drain(self) -> None:
         """Take whatever is queued without waiting (between cycles)."""
         while True:
-            msg = self.bus.recv(timeout=0.0)
+            try:
+                msg = self.bus.recv(timeout=0.0)
+            except can.CanError:
+                return
             if msg is None:
                 return
             self._take(msg)

@@ -132,7 +132,8 @@ class HardwareNode(Node):
         self._tx = threading.Lock()
         self._q_prev: float | None = None
         self._seen_joint = False
-        self.counts = {"published": 0, "no_state": 0, "faults": 0, "implausible": 0, "clamped": 0}
+        self.counts = {"published": 0, "no_state": 0, "faults": 0, "implausible": 0, "clamped": 0,
+                       "sent_on_answer": 0, "sent_at_sync": 0}
         self.names = list(self.get_parameter("joint_names").value)
         self._w_link, self._w_motor = JointStateWriter(self.names), JointStateWriter(self.names)
         q = qos.control(bool(g["qos_reliable"]))
@@ -169,6 +170,7 @@ class HardwareNode(Node):
                 tau = self._command_value(float(cmd.tau_m[0]))
                 if self.jb.send_command(tau, 0.25 * self.T):
                     self._sent_for, self._applied = cmd.stamp_ns, tau
+                    self.counts["sent_on_answer"] += 1
 
     def _command_value(self, tau: float | None) -> float:
         """What may reach the motor: zero unless enabled and fault-free, clamped to tau_m_max."""
@@ -250,6 +252,7 @@ class HardwareNode(Node):
                 else:                    # late, missing, or stopped: the command rule's choice, now
                     sent = self._command_value(None if tau is None else float(tau[0]))
                     self._applied = sent
+                    self.counts["sent_at_sync"] += 1
                 self.jb.send_cycle(sent, budget_s=0.25 * self.T)
             sample = self.jb.receive_state(t_tick + self.rx_budget * self.T)
             self._step_handshake(sample)
