@@ -64,12 +64,13 @@ test: bootstrap
 # The main job: the ROS graph (plant, torque_controller, impedance_controller as
 # separate processes, realtime, the recorder writing run.mcap) plays the main
 # scenario, svea-analyze reports on the recording, then the offline simulator
-# runs the SvEA/SEA comparison of Sec. V-B. 1 kHz by default: the
-# paper's 3 kHz is out of reach across processes on a 2-core VM (README,
-# "How fast the loop closes"); e.g. make demo DEMO_RATE=3000
-# DEMO_CONTROLLER=sim_svea_tc_df DEMO_ARGS=--direct, or DEMO_ARGS="--mode lockstep".
-DEMO_RATE       ?= 1000
-DEMO_CONTROLLER ?= sim_svea_tc_df_1khz
+# runs the SvEA/SEA comparison of Sec. V-B. 500 Hz by default: across
+# processes on a 2-core VM most commands miss a 1 ms period (README, "How fast
+# the loop closes"), and at 1 kHz with the recorder the contact goes unstable
+# from the delay; e.g. make demo DEMO_RATE=3000 DEMO_CONTROLLER=sim_svea_tc_df
+# DEMO_ARGS="--direct --rt-priority 80", or DEMO_ARGS="--mode lockstep".
+DEMO_RATE       ?= 500
+DEMO_CONTROLLER ?= sim_svea_tc_df_500hz
 DEMO_ARGS       ?=
 demo: bootstrap
 	$(VENV)/bin/svea-bringup --rate $(DEMO_RATE) --controller $(DEMO_CONTROLLER) --out runs/demo/graph $(DEMO_ARGS)

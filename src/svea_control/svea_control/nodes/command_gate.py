@@ -72,17 +72,20 @@ class CommandGate:
                 self.standby = False
                 self.k_first = self.k
 
-    def select(self) -> np.ndarray | None:
-        """The command for this cycle k: zeros in standby, None when the newest is stale."""
-        prev = self.stamp(self.k - 1) if self.k > 0 else None
+    def select(self, latest_k: int) -> np.ndarray | None:
+        """The command to apply now, when the newest published state is cycle ``latest_k``:
+        zeros in standby, None when the newest command is stale (answers a state more than
+        ``max_age`` cycles older than ``latest_k``).  Counted on time when it answers
+        ``latest_k`` itself."""
+        latest = self.stamp(latest_k) if latest_k >= 0 else None
         with self.lock:
             cmd = self.cmd
-            answered_prev = prev is not None and prev in self.answered
+            answered_latest = latest is not None and latest in self.answered
         if cmd is None or self.standby:
             return np.zeros(self.n)
-        age = self.k - int(round(cmd.stamp_ns * self.rate_hz * 1e-9)) - 1
-        if prev is not None:
-            self.counts["on_time" if answered_prev and cmd.stamp_ns == prev else "not_on_time"] += 1
+        age = latest_k - int(round(cmd.stamp_ns * self.rate_hz * 1e-9))
+        if latest is not None:
+            self.counts["on_time" if answered_latest and cmd.stamp_ns == latest else "not_on_time"] += 1
         if age > self.max_age:
             self.counts["stale"] += 1
             return None

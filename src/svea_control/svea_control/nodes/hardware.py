@@ -242,7 +242,7 @@ class HardwareNode(Node):
     def _cycle(self, t_tick: float) -> None:
         g = self.gate
         with self._lock:
-            tau = g.select()
+            tau = g.select(g.k - 1)  # cycle k's state is yet to come: the newest published is k - 1
             if g.watchdog(tau is not None):
                 self._set_fault(f"watchdog: no acceptable command for {g.watchdog_cycles} cycles")
             with self._tx:

@@ -286,7 +286,7 @@ class PlantNode(Node):
     def _select_command(self) -> np.ndarray | None:
         """Realtime rule (:meth:`CommandGate.select`): the newest command not older than
         max_command_age cycles (zeros in standby; None when the newest is stale)."""
-        return self.gate.select()
+        return self.gate.select(self.k)  # state k was published at the last tick
 
     def _watchdog(self, have_command: bool) -> None:
         if self.gate.watchdog(have_command):

@@ -1,0 +1,78 @@
+"""CommandGate, the command rule of the plant and hardware nodes, on hand-made
+sequences: which command applies, on-time accounting, staleness, the watchdog."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from svea_control.core.scenario import cycle_stamp_ns
+from svea_control.nodes.command_gate import CommandGate
+from svea_msgs_py.convert import MessageError, TorqueCommand
+
+RATE = 1000.0
+
+
+def gate(max_age: int = 2, watchdog: int = 5) -> CommandGate:
+    return CommandGate(1, np.array([100.0]), RATE, max_age, watchdog)
+
+
+def cmd(k: int, tau: float) -> TorqueCommand:
+    return TorqueCommand(cycle_stamp_ns(k, RATE), np.array([tau]))
+
+
+def publish(g: CommandGate, k: int) -> None:
+    g.k = k
+    g.published(g.stamp(k))
+
+
+def test_standby_until_the_first_command() -> None:
+    g = gate()
+    publish(g, 0)
+    assert np.array_equal(g.select(0), [0.0]) and g.counts["on_time"] == g.counts["not_on_time"] == 0
+
+
+def test_the_answer_to_the_newest_state_is_on_time() -> None:
+    g = gate()
+    publish(g, 0)
+    g.admit(cmd(0, 3.0), 0.0)
+    publish(g, 1)
+    g.admit(cmd(1, 4.0), 0.0)
+    assert g.select(1) == pytest.approx([4.0])
+    assert (g.counts["on_time"], g.counts["not_on_time"]) == (1, 0)
+    assert g.counts["answers"] == 2
+
+
+def test_an_older_answer_applies_until_max_age_then_is_stale() -> None:
+    g = gate(max_age=2)
+    publish(g, 3)
+    g.admit(cmd(3, 7.0), 0.0)
+    for latest, expect in ((4, [7.0]), (5, [7.0]), (6, None)):
+        publish(g, latest)
+        out = g.select(latest)
+        assert (out is None) if expect is None else (out == pytest.approx(expect))
+    assert g.counts["not_on_time"] == 3 and g.counts["stale"] == 1
+
+
+def test_watchdog_trips_once_after_its_cycles() -> None:
+    g = gate(max_age=0, watchdog=5)
+    publish(g, 0)
+    g.admit(cmd(0, 1.0), 0.0)
+    g.select(0)
+    trips = []
+    for k in range(1, 12):
+        publish(g, k)
+        trips.append(g.watchdog(g.select(k) is not None))
+    assert trips.index(True) == 4 and trips.count(True) == 1 and g.sto
+    g.clear_sto()
+    assert not g.sto
+
+
+def test_refused_commands_name_the_reason() -> None:
+    g = gate()
+    publish(g, 2)
+    with pytest.raises(MessageError, match="above tau_m_max"):
+        g.check(cmd(2, 150.0))
+    with pytest.raises(MessageError, match="answers a state not published yet"):
+        g.check(cmd(3, 1.0))
+    g.check(cmd(2, 99.0))
