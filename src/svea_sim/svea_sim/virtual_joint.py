@@ -258,3 +258,42 @@ class VirtualJoint:
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=2.0)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m svea_sim.virtual_joint``: the device side on any python-can bus, in a
+    process of its own, until SIGINT/SIGTERM (e.g. ``--interface udp_multicast`` inside
+    ``unshare -n`` to test the HAL across processes on loopback only)."""
+    import argparse
+    import signal
+
+    from svea_control.core.config import load_system, resolve_config
+    from svea_control.hal.profile import load_profile
+
+    p = argparse.ArgumentParser(prog="svea-virtual-joint", description=main.__doc__.split("\n\n")[0])
+    p.add_argument("--interface", default="udp_multicast")
+    p.add_argument("--channel", default="239.74.163.2")
+    p.add_argument("--profile", default="dlr_bench")
+    p.add_argument("--system", default="table2_svea")
+    p.add_argument("--rate", type=float, default=500.0)
+    p.add_argument("--q0", type=float, default=0.0)
+    a = p.parse_args(argv)
+    system = load_system(resolve_config(a.system, "systems"))
+    profile = load_profile(resolve_config(a.profile, "can"))
+    bus = can.Bus(interface=a.interface, channel=a.channel, receive_own_messages=False)
+    joint = VirtualJoint(bus, profile, system.actuator, PlantParams.from_dict(system.plant, 1), a.rate, q0=a.q0)
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    joint.start()
+    print(f"virtual joint: {profile.name} on {a.interface}:{a.channel} at {a.rate:g} Hz", flush=True)
+    while not stop.wait(0.1):
+        pass
+    joint.stop()
+    bus.shutdown()
+    print(f"virtual joint: {joint.syncs} syncs, {joint.sent} frames sent", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
