@@ -144,6 +144,20 @@ class Procs:
                          for p in self.procs)
 
 
+def controller_at_rate(tmp_path: Path, rate_hz: float, name: str = "sim_svea_tc_df") -> Path:
+    """The shipped controller file rewritten for another control rate (same gains and
+    filters; every filter cut-off must stay below the new Nyquist frequency)."""
+    from svea_control.core.config import resolve_config
+
+    d = yaml.safe_load(resolve_config(name, "controllers").read_text())
+    d["signal"]["rate_hz"] = float(rate_hz)
+    for k in ("fc_qdot", "fc_qddot", "fc_thetadot", "fc_tau_j_dot"):
+        assert d["signal"].get(k) is None or d["signal"][k] < rate_hz / 2, k
+    p = tmp_path / f"ctl_{int(rate_hz)}hz.yaml"
+    p.write_text(yaml.safe_dump(d, sort_keys=False))
+    return p
+
+
 def write_params(path: Path, params: dict[str, dict[str, Any]]) -> Path:
     path.write_text(yaml.safe_dump(params, sort_keys=False))
     return path

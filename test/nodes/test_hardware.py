@@ -13,11 +13,9 @@ Cycle counts come from message stamps.
 from __future__ import annotations
 
 import signal
-import time
 from pathlib import Path
 
 import numpy as np
-import pytest
 import yaml
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
@@ -28,19 +26,11 @@ from svea_control.core.config import resolve_config
 from svea_msgs_py import qos
 from svea_msgs_py.convert import TimedSetpoint, stamp_to_ns
 
-from graph_util import IMPEDANCE_MODULE, PLANT_MODULE, TORQUE_MODULE, wait_for, write_params
+from graph_util import IMPEDANCE_MODULE, PLANT_MODULE, TORQUE_MODULE, controller_at_rate, wait_for, write_params
 
 RATE = 250.0
 HW_MODULE = "svea_sim.nodes.hardware_sim"
 HW = "/svea/hardware"
-
-
-def controller_at_rate(tmp_path: Path) -> Path:
-    d = yaml.safe_load(resolve_config("sim_svea_tc_df", "controllers").read_text())
-    d["signal"]["rate_hz"] = RATE
-    p = tmp_path / f"ctl_{int(RATE)}hz.yaml"
-    p.write_text(yaml.safe_dump(d, sort_keys=False))
-    return p
 
 
 def system_without_coulomb(tmp_path: Path) -> Path:
@@ -55,7 +45,7 @@ def system_without_coulomb(tmp_path: Path) -> Path:
 
 
 def params(tmp_path: Path, extra: dict | None = None) -> Path:
-    ctl = str(controller_at_rate(tmp_path))
+    ctl = str(controller_at_rate(tmp_path, RATE))
     system = str(system_without_coulomb(tmp_path))
     common = {"system_file": system, "controller_file": ctl, "tau_d_max_age": 5}
     d = {"/svea/hardware": {"ros__parameters": {"rate_hz": RATE, "profile_file": "dlr_bench", "rx_budget": 0.8,
@@ -229,7 +219,7 @@ def test_main_scenario_through_the_hardware_graph_matches_the_plant_node(domain,
     import svea_sim.bringup as bringup
     from svea_sim.bringup import RunConfig
 
-    ctl, system = str(controller_at_rate(tmp_path)), str(system_without_coulomb(tmp_path))
+    ctl, system = str(controller_at_rate(tmp_path, RATE)), str(system_without_coulomb(tmp_path))
     runs = {}
     for name, hw in (("hardware", True), ("plant", False)):
         out = tmp_path / name

@@ -27,7 +27,7 @@ from svea_sim.bringup import RunConfig, node_parameters
 from svea_sim.metrics import collision_verdict
 from svea_sim.runner import load_setup
 
-from graph_util import IMPEDANCE_MODULE, PLANT_MODULE, TORQUE_MODULE, wait_for, write_params
+from graph_util import IMPEDANCE_MODULE, PLANT_MODULE, TORQUE_MODULE, controller_at_rate, wait_for, write_params
 
 RECORDER_MODULE = "svea_control.nodes.recorder"
 CYCLIC = ("/svea/joint_states", "/svea/motor_states", "/svea/tau_d", "/svea/motor_torque_cmd")
@@ -160,10 +160,7 @@ def test_no_message_dropped_at_3khz(domain, tmp_path):
 
 
 def _separate_stack(procs, tmp_path: Path, recorder: dict) -> Path:
-    ctl = yaml.safe_load(resolve_config("sim_svea_tc_df", "controllers").read_text())
-    ctl["signal"]["rate_hz"] = 500.0
-    cf = tmp_path / "ctl_500hz.yaml"
-    cf.write_text(yaml.safe_dump(ctl, sort_keys=False))
+    cf = controller_at_rate(tmp_path, 500.0)
     cfg = RunConfig(mode="realtime", rate_hz=500.0, controller=str(cf), record=False, scenario_driver=False,
                     # a 0.5 s watchdog: only a real stall trips it on this shared 2-core machine
                     extra={"impedance_controller": {"q_d": [-0.2]}, "recorder": recorder,
@@ -204,7 +201,6 @@ def test_unwritable_output_is_reported_and_nothing_else_is_disturbed(domain, pro
     blocker = tmp_path / "not_a_dir"
     blocker.write_text("a file where the recorder wants a directory")
     _separate_stack(procs, tmp_path, {"output": str(blocker / "run.mcap")})
-    rec = procs.procs[0]
     try:
         d = ros.wait_diag("/svea/recorder", lambda d: d.get("dropped_not_recording", 0) > 100, timeout=40.0)
         wait_for(lambda: (ros.diag_of("/svea/plant") or {}).get("cycles", 0) > 500, 30.0, 0.1, "the plant to run")

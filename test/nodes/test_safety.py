@@ -14,15 +14,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 from sensor_msgs.msg import JointState
 
-from svea_control.core.config import resolve_config
 from svea_msgs_py import qos
 from svea_msgs_py.convert import TimedSetpoint, stamp_to_ns
 from svea_sim.bringup import RunConfig, node_parameters
 
-from graph_util import IMPEDANCE_MODULE, PLANT, PLANT_MODULE, TORQUE_MODULE, wait_for, write_params
+from graph_util import IMPEDANCE_MODULE, PLANT, PLANT_MODULE, TORQUE_MODULE, controller_at_rate, wait_for, write_params
 
 RATE = 500.0
 PERIOD_NS = 1e9 / RATE
@@ -32,16 +30,6 @@ PERIOD_NS = 1e9 / RATE
 # of the runs. 50 cycles (100 ms) keeps the kill the only trip.
 WATCHDOG_CYCLES = 50
 MARGIN_CYCLES = 40         # this machine is shared and noisy
-
-
-def controller_500hz(tmp_path: Path) -> Path:
-    d = yaml.safe_load(resolve_config("sim_svea_tc_df", "controllers").read_text())
-    d["signal"]["rate_hz"] = RATE
-    for k in ("fc_qdot", "fc_qddot", "fc_thetadot", "fc_tau_j_dot"):
-        assert d["signal"].get(k) is None or d["signal"][k] < RATE / 2, k
-    p = tmp_path / "ctl_500hz.yaml"
-    p.write_text(yaml.safe_dump(d, sort_keys=False))
-    return p
 
 
 def cycle(msg: JointState) -> int:
@@ -55,7 +43,7 @@ class Stack:
         self.procs, self.ros = procs, ros
         extra = {"impedance_controller": {"q_d": [-0.2]},            # hold away from the end stop ...
                  "plant": {"watchdog_cycles": WATCHDOG_CYCLES, **(plant_extra or {})}}
-        cfg = RunConfig(mode=mode, rate_hz=RATE, controller=str(controller_500hz(tmp_path)), extra=extra, mcap=False,
+        cfg = RunConfig(mode=mode, rate_hz=RATE, controller=str(controller_at_rate(tmp_path, RATE)), extra=extra, mcap=False,
                         scenario_driver=False)
         self.params = write_params(tmp_path / "params.yaml", node_parameters(cfg))
         # the plant holds its first state until joint_states has 3 readers: both controllers and us

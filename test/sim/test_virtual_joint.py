@@ -79,13 +79,14 @@ def test_handshake_then_states_equal_the_plant(rig_factory, profile) -> None:
     sub = plant.substeps_for(1 / RATE)
     # the enable cycles ran the plant with zero torque from rest: it stayed at rest
     s = rig.cycle(0.0)
+    step = rig.profile.frame(rig.jb._cmd_frame.name).field("tau_m").scale
+    prev = 0.0  # the command applied over the period that ends with this cycle's sync
     for k in range(300):
         tau = 20.0 * np.sin(k / 30.0)
         s = rig.cycle(tau)
         assert s is not None, rig.jb.counts
         for _ in range(sub):
-            x = plant.rk4(x, np.array([0.0 if k == 0 else prev]), np.zeros(1), 1 / RATE / sub)
-        step = rig.profile.frame(rig.jb._cmd_frame.name).field("tau_m").scale
+            x = plant.rk4(x, np.array([prev]), np.zeros(1), 1 / RATE / sub)
         prev = round(tau / step) * step  # the command as the frame carries it
         res = 1.2e-7 if profile == "cia402_cst" else 4.9e-7
         assert s.values["q"] == pytest.approx(x[0, 0], abs=res)

@@ -12,7 +12,6 @@ import sys
 from typing import Any, Sequence
 
 import can
-import numpy as np
 import rclpy
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
