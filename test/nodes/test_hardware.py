@@ -31,6 +31,7 @@ from graph_util import IMPEDANCE_MODULE, PLANT_MODULE, TORQUE_MODULE, controller
 RATE = 250.0
 HW_MODULE = "svea_sim.nodes.hardware_sim"
 HW = "/svea/hardware"
+IMP = "/svea/impedance_controller"
 
 
 def system_without_coulomb(tmp_path: Path) -> Path:
@@ -86,7 +87,7 @@ class Graph:
     def __init__(self, procs, ros, tmp_path: Path, source: str, extra: dict | None = None) -> None:
         self.procs, self.ros = procs, ros
         with ros.lock:  # forget the diagnostics of a previous graph's nodes
-            ros.diag.pop("/svea/impedance_controller", None)
+            ros.diag.pop(IMP, None)
         args = ["--params-file", str(params(tmp_path, extra))]
         self.link = ros.collect(JointState, "joint_states", qos.RECORD)
         self.motor = ros.collect(JointState, "motor_states", qos.RECORD)
@@ -105,13 +106,17 @@ class Graph:
             print(self.procs.describe())
             raise
 
-    def step_response(self, k_step: int, cycles: int) -> np.ndarray:
-        """q over ``cycles`` after a q_d step to -0.2 scheduled at cycle k_step (the
-        set-point is sent ahead, and again until the impedance node has it)."""
+    def step_response(self, lead: int, cycles: int) -> np.ndarray:
+        """q over ``cycles`` from a q_d step to -0.2 that is scheduled ``lead`` cycles ahead,
+        once the impedance node subscribes q_d and reports (the set-point is sent again
+        until the impedance node has it).  Index 0 is the cycle of the step."""
+        wait_for(lambda: self.qd.get_subscription_count() >= 1 and self.ros.diag_of(IMP) is not None, 30.0, 0.05,
+                 "the impedance node to subscribe q_d and report")
+        k_step = self.last_k() + lead
         msg = TimedSetpoint(int(round(k_step * 1e9 / RATE)), np.array([-0.2])).to_msg(["joint1"], "position")
 
         def taken() -> bool:
-            if (self.ros.diag_of("/svea/impedance_controller") or {}).get("setpoints", 0) >= 1:
+            if (self.ros.diag_of(IMP) or {}).get("setpoints", 0) >= 1:
                 return True
             self.qd.publish(msg)
             return False
@@ -127,15 +132,18 @@ def test_hardware_graph_matches_the_plant_node(domain, procs, ros, tmp_path):
     hw = Graph(procs, ros, tmp_path, "hardware")
     hw.wait_k(50)
     assert call(ros, f"{HW}/enable").success
-    k0 = hw.last_k() + 750  # 3 s ahead: time to deliver the set-point (diagnostics come at 1 Hz)
-    q_hw = hw.step_response(k0, 375)
+    # each graph's step 3 s ahead of its own clock: time to deliver the set-point (diagnostics
+    # come at 1 Hz); both are at rest at q = q_d = 0 by then, so the responses compare
+    q_hw = hw.step_response(750, 375)
     hw_diag = ros.diag_of(HW)
     codes = procs.stop()
     assert all(c == 0 for c in codes.values()), (codes, procs.describe())
+    # the q_d publisher is transient-local: gone with it, its step cannot reach the next graph
+    ros.node.destroy_publisher(hw.qd)
     # the plant node, same controllers, same step (a fresh graph in the same domain)
     pl = Graph(procs, ros, tmp_path, "plant")
     pl.wait_k(10)
-    q_pl = pl.step_response(k0, 375)
+    q_pl = pl.step_response(750, 375)
     assert procs.stop()
     ok = np.isfinite(q_hw) & np.isfinite(q_pl)
     # a cycle whose state frames miss the receive budget is skipped (counted as no_state); with
@@ -176,6 +184,17 @@ def test_enable_only_through_the_handshake_and_watchdog(domain, procs, ros, tmp_
     late = [(k_of(m), m.effort[0]) for _, m in ros.snapshot(g.motor) if k_of(m) > t_kill + 100 + 20]
     assert late and all(e == 0.0 for _, e in late)
     assert g.src.alive()
+
+
+def test_enable_is_refused_with_a_reason_before_the_cycle_runs(domain, procs, ros, tmp_path):
+    """The hardware node cycles only once joint_states has min_subscribers readers; before
+    that no handshake answer can come, and ~/enable says so instead of timing out."""
+    hw = procs.start("hardware", HW_MODULE, ["--params-file", str(params(tmp_path))])
+    res = call(ros, f"{HW}/enable", timeout=20.0)
+    assert not res.success
+    assert "the cycle has not started" in res.message and "waits for 3 subscribers" in res.message, res.message
+    assert hw.alive()
+    assert all(c == 0 for c in procs.stop().values())
 
 
 def test_joint_faults_are_reported_and_recovered(domain, procs, ros, tmp_path):
@@ -224,14 +243,30 @@ def test_main_scenario_through_the_hardware_graph_matches_the_plant_node(domain,
     for name, hw in (("hardware", True), ("plant", False)):
         out = tmp_path / name
         s = bringup.run(RunConfig(mode="realtime", rate_hz=RATE, system=system, controller=ctl, out=out,
-                                  hardware=hw, timeout=120.0, extra={"torque_controller": {"tau_d_max_age": 5}}),
+                                  hardware=hw, timeout=120.0,
+                                  # the watchdog as in the graphs above (400 ms): under CI load a
+                                  # controller process has been seen to stall for 330 ms
+                                  extra={"torque_controller": {"tau_d_max_age": 5},
+                                         "hardware" if hw else "plant": {"watchdog_cycles": 100}}),
                         log=lambda *_: None)
         logs = "\n".join(f"--- {p.name}\n{p.read_text()[-2000:]}" for p in sorted(out.glob("*.log")))
         assert s["completed"] and s["clean_shutdown"], (s["exit_codes"], logs)
         runs[name] = (s, dict(np.load(out / "recording.npz")))
     (s_hw, r_hw), (s_pl, r_pl) = runs["hardware"], runs["plant"]
+    assert s_hw["hardware_enable"]["success"], s_hw["hardware_enable"]
     assert "/svea/hardware" in s_hw["nodes"] and s_hw["nodes"]["/svea/hardware"]["fault"] == ""
-    assert s_hw["stable_after_collision"] and s_pl["stable_after_collision"]
+    # The collision: the same first bounce, and both settle against the stop.  Not the
+    # stability verdict itself: against the wall clock a late command is a delay in the loop,
+    # and under CI load one run's 4th bounce has come out higher than its 3rd (2.84 after
+    # 2.67 mrad); the verdict is asserted where it is deterministic (lockstep, offline).
+    why = {name: (s.get("stable_after_collision"), s.get("bounce_peaks"), s.get("saturation_fraction_after_collision"),
+                  s.get("gaps")) for name, (s, _) in runs.items()}
+    b_hw, b_pl = s_hw["bounce_peaks"][0], s_pl["bounce_peaks"][0]
+    assert abs(b_hw - b_pl) < 0.2 * b_pl and 0.005 < b_pl < 0.02, why
+    for name, (s, r) in runs.items():
+        q_end = r["q"][-250:, 0]  # the last second
+        assert np.ptp(q_end) < 0.25 * s["bounce_peaks"][0], (name, float(np.ptp(q_end)), why)
+    assert abs(np.median(r_hw["q"][-250:, 0]) - np.median(r_pl["q"][-250:, 0])) < 5e-4, why
     n = min(len(r_hw["q"]), len(r_pl["q"]))
     d = np.abs(r_hw["q"][:n, 0] - r_pl["q"][:n, 0])
     rms = float(np.sqrt(np.mean(d ** 2)))

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from svea_sim.metrics import bounce_peaks, collision_verdict, growth_rate, window_envelope
+from svea_sim.metrics import REALTIME_VERDICT, bounce_peaks, collision_verdict, growth_rate, window_envelope
 from svea_sim.simulator import SimResult
 
 
@@ -70,6 +70,12 @@ def test_bounce_peaks():
     assert bounce_peaks(dev, 2e-4) == [0.01, 0.005, 0.002]
 
 
+def test_bounce_peaks_a_repeated_sample_on_a_flank_is_no_peak():
+    """A lost state filled with the previous one, on the way up (seen in a realtime run)."""
+    dev = np.array([-0.05, -0.01, 0.0035, 0.0035, 0.0108, 0.0121, 0.0115, 0.005, 0.005, 0.0, 0.003, 0.001])
+    assert bounce_peaks(dev, 2e-4) == [0.0121, 0.003]
+
+
 def _result(t, q, saturated=None, qdot=None):
     n = t.size
     q = q.reshape(n, 1)
@@ -114,3 +120,34 @@ def test_collision_verdict_saturation_in_final_window_is_unstable():
     assert not v.stable
     assert v.final_saturation_fraction == pytest.approx(np.mean(sat[t >= t[-1] - 2.0]), rel=1e-9)
     assert v.saturation_fraction == pytest.approx(np.mean(sat[t >= 6.0]), rel=1e-9)
+
+
+def test_collision_verdict_realtime_floor_ignores_timing_noise_only():
+    """A run against the wall clock: bounces decay from 10 mrad, then late commands re-excite
+    the link to 0.3-0.4 mrad (as measured on a loaded 250 Hz hardware-graph run).  Below 5 %
+    of the first bounce that is timing noise; growth and a limit cycle stay unstable."""
+    t = t_axis(12.0)
+    q = bouncing(t, 6.0, -2.0)
+    # re-excited to 0.4 mrad around t = 9 s, after the bounces had decayed below 0.1 mrad
+    noise = 4e-4 * np.clip(1.0 - np.abs(t - 9.0) / 0.5, 0.0, None) * np.abs(np.sin(37.0 * (t - 9.0)))
+    r = _result(t, q + noise)
+    assert not collision_verdict(r, 6.0).stable  # strict: a later bounce is higher
+    v = collision_verdict(r, 6.0, **REALTIME_VERDICT)
+    assert v.stable and v.bounces_decreasing
+    for rate in (+0.1, 0.0):  # growing, sustained
+        assert not collision_verdict(_result(t, bouncing(t, 6.0, rate)), 6.0, **REALTIME_VERDICT).stable
+    # re-excitation above the floor (a bounce of 2 mrad after the 10 mrad first one) is judged
+    big = 5.0 * noise
+    assert not collision_verdict(_result(t, q + big), 6.0, **REALTIME_VERDICT).bounces_decreasing
+
+
+def test_collision_verdict_realtime_tolerates_a_few_limit_kicks_not_chatter():
+    """Late commands kick the motor into its limit for a cycle now and then (4.6 % of the
+    final window measured under load); an unstable contact chatters far more."""
+    t = t_axis(12.0)
+    q = bouncing(t, 6.0, -2.0)
+    kicks = (t > 10.0) & (np.arange(t.size) % 25 == 0)  # 4 % of the final window
+    assert not collision_verdict(_result(t, q, saturated=kicks), 6.0).stable
+    assert collision_verdict(_result(t, q, saturated=kicks), 6.0, **REALTIME_VERDICT).stable
+    chatter = (t > 10.0) & (np.arange(t.size) % 3 == 0)
+    assert not collision_verdict(_result(t, q, saturated=chatter), 6.0, **REALTIME_VERDICT).stable

@@ -39,7 +39,7 @@ from svea_control.core.scenario import load_scenario, seconds_to_ns
 
 from svea_control.nodes.common import SUMMARY_TAG
 
-from .metrics import collision_verdict
+from .metrics import REALTIME_VERDICT, collision_verdict
 from .simulator import SimResult
 
 NODE_MODULES = {
@@ -307,12 +307,13 @@ def to_result(rec: Recording, rate_hz: float, scenario, tau_m_max: np.ndarray) -
     k = np.arange(last)
     t = k / rate_hz
     cut = {f: v[:last].copy() for f, v in a.items()}
-    for f, v in cut.items():  # fill the rare gaps (a lost sample) with the previous value
-        for j in range(v.shape[1]):
+    for f, v in cut.items():  # fill the rare gaps (a lost sample) with the previous value,
+        for j in range(v.shape[1]):  # and leading ones (the first cycles) with the first value
             col = v[:, j]
             bad = np.isnan(col)
             if bad.any() and (~bad).any():
-                idx = np.where(~bad, np.arange(col.size), 0)
+                first = int(np.argmax(~bad))
+                idx = np.where(~bad, np.arange(col.size), first)
                 np.maximum.accumulate(idx, out=idx)
                 col[:] = col[idx]
     qddot = np.gradient(cut["qdot"], 1.0 / rate_hz, axis=0) if last > 1 else np.zeros_like(cut["qdot"])
@@ -348,10 +349,9 @@ def run(cfg: RunConfig, log=print) -> dict[str, Any]:
     nodes = [observer]
     driver = None
     if not lock:
-        driver = ScenarioDriver(scen, namespace=cfg.namespace,
-                                # with --hardware, time to enable the joint before the scenario starts
-                                parameter_overrides=[_param("lead", max(cfg.lead, 2.0) if cfg.hardware else cfg.lead),
-                                                     _param("joints", system.n)])
+        # with --hardware the scenario is scheduled only once the joint is enabled
+        driver = ScenarioDriver(scen, namespace=cfg.namespace, armed=not cfg.hardware,
+                                parameter_overrides=[_param("lead", cfg.lead), _param("joints", system.n)])
         nodes.append(driver)
     ex = make_executor("events")
     for nd in nodes:
@@ -369,14 +369,18 @@ def run(cfg: RunConfig, log=print) -> dict[str, Any]:
     wall0 = time.monotonic()
     children = start_children(cfg, params_file, env)
     log(f"started {', '.join(f'{c.name} (pid {c.proc.pid})' for c in children)}; {cfg.mode} at {cfg.rate_hz:g} Hz")
+    enabled: tuple[bool, str] | None = None
     if cfg.hardware:
-        log(enable_hardware(observer, cfg.namespace))
+        enabled = enable_hardware(observer, cfg.namespace, children=children)
+        log(f"hardware: {enabled[1]}")
+        if enabled[0] and driver is not None:
+            driver.arm()
     timeout = cfg.timeout if cfg.timeout is not None else 120.0 + (60.0 if lock else 3.0) * scen.duration
     end_ns = None
     ok_end = False
     try:
         while time.monotonic() - wall0 < timeout:
-            if any(c.proc.poll() is not None for c in children):
+            if any(c.proc.poll() is not None for c in children) or (enabled is not None and not enabled[0]):
                 break
             if driver is not None and driver.t0_ns is not None:
                 t0_ns[0] = driver.t0_ns
@@ -410,13 +414,15 @@ def run(cfg: RunConfig, log=print) -> dict[str, Any]:
         "cpu_percent": {c.name: 100.0 * c.cpu_s / wall if wall > 0 else math.nan for c in children},
         "nodes": summaries, "recorded_cycles": int(res.t.size),
     }
+    if enabled is not None:
+        summary["hardware_enable"] = {"success": enabled[0], "message": enabled[1]}
     rec = summaries.get(f"{cfg.namespace.rstrip('/')}/recorder")
     if rec is not None:
         summary["mcap"] = {"files": rec.get("files", []), "messages": rec.get("messages", 0),
                            "per_topic": rec.get("per_topic", {}), "error": rec.get("error", "")}
     summary["gaps"] = observer.rec.gaps(res.t.size)
     if res.t.size and scen.duration - scen.last_step_time >= 0.5:
-        v = collision_verdict(res, scen.last_step_time)
+        v = collision_verdict(res, scen.last_step_time, **(REALTIME_VERDICT if cfg.mode == "realtime" else {}))
         summary.update(stable_after_collision=v.stable, saturation_fraction_after_collision=v.saturation_fraction,
                        bounce_peaks=v.bounce_peaks[:10])
     (cfg.out / "summary.json").write_text(json.dumps(_clean(summary), indent=2) + "\n")
@@ -429,18 +435,34 @@ def run(cfg: RunConfig, log=print) -> dict[str, Any]:
     return summary
 
 
-def enable_hardware(node: Any, namespace: str, timeout: float = 30.0) -> str:
-    """Call the hardware node's ~/enable (its handshake) from ``node`` (spun elsewhere)."""
+def enable_hardware(node: Any, namespace: str, timeout: float = 30.0, children: list | None = None,
+                    ) -> tuple[bool, str]:
+    """Call the hardware node's ~/enable (its handshake) from ``node`` (spun elsewhere) until
+    it succeeds or ``timeout`` passes; returns (success, the last answer).
+
+    The node refuses while its cycle waits for subscribers, and a handshake can time out
+    while discovery still loads the machine: both are retried every 0.2 s.
+    """
     from std_srvs.srv import Trigger
     cli = node.create_client(Trigger, f"{namespace.rstrip('/')}/hardware/enable")
+    t_end = time.monotonic() + timeout
     if not cli.wait_for_service(timeout_sec=timeout):
-        return "hardware: ~/enable did not appear"
-    fut = cli.call_async(Trigger.Request())
-    t0 = time.monotonic()
-    while not fut.done() and time.monotonic() - t0 < timeout:
-        time.sleep(0.01)
-    res = fut.result() if fut.done() else None
-    return f"hardware: {res.message}" if res is not None else "hardware: ~/enable gave no answer"
+        return False, "~/enable did not appear"
+    msg, attempts = "~/enable gave no answer", 0
+    while time.monotonic() < t_end:
+        if children and any(c.proc.poll() is not None for c in children):
+            return False, f"a node exited before the joint was enabled (last answer: {msg})"
+        fut = cli.call_async(Trigger.Request())
+        attempts += 1
+        while not fut.done() and time.monotonic() < t_end:
+            time.sleep(0.01)
+        res = fut.result() if fut.done() else None
+        if res is not None:
+            msg = res.message
+            if res.success:
+                return True, msg + (f" (attempt {attempts})" if attempts > 1 else "")
+        time.sleep(0.2)
+    return False, f"not enabled within {timeout:g} s after {attempts} attempts: {msg}"
 
 
 def _param(name: str, value: Any):
@@ -472,6 +494,9 @@ def format_summary(s: dict[str, Any]) -> str:
                      f" p99 {p.get('latency_p99_us', 0):.0f} us, max {p.get('latency_max_us', 0):.0f} us; "
                      f"late {100 * p.get('late_fraction', 0):.2f} %, missing {100 * p.get('missing_fraction', 0):.2f} %,"
                      f" watchdog trips {p.get('watchdog_trips', 0)}")
+    if "hardware_enable" in s:
+        he = s["hardware_enable"]
+        lines.append(f"hardware: {'enabled' if he['success'] else 'NOT enabled'}: {he['message']}")
     lines.append("cpu: " + ", ".join(f"{k} {v:.0f} %" for k, v in s["cpu_percent"].items() if v is not None))
     if "stable_after_collision" in s:
         lines.append(f"scenario: {'stable' if s['stable_after_collision'] else 'NOT stable'} after the collision, "

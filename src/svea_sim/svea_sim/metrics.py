@@ -79,35 +79,62 @@ class CollisionVerdict:
 
 
 def bounce_peaks(dev: np.ndarray, threshold: float) -> list[float]:
-    """Local maxima of ``dev`` above ``threshold``."""
-    inner = dev[1:-1]
-    idx = np.flatnonzero((inner > dev[:-2]) & (inner >= dev[2:]) & (inner > threshold)) + 1
-    return [float(dev[i]) for i in idx]
+    """Local maxima of ``dev`` above ``threshold``.
+
+    Runs of equal samples count as one: a flat top is one peak, and a repeated sample on a
+    rising flank (a lost state filled with the one before) is none.
+    """
+    keep = np.ones(dev.size, dtype=bool)
+    keep[1:] = dev[1:] != dev[:-1]
+    d = dev[keep]
+    inner = d[1:-1]
+    idx = np.flatnonzero((inner > d[:-2]) & (inner > d[2:]) & (inner > threshold)) + 1
+    return [float(d[i]) for i in idx]
+
+
+#: Verdict tolerances for runs against the wall clock (:func:`collision_verdict` keywords).
+#: There a command that comes a cycle late is a delay in the loop, and delays inject a little
+#: energy at random times.  Measured on this machine, a 250 Hz hardware-graph run with one
+#: core kept busy by another process:
+#:
+#: * bounces that had decayed from 10 mrad to 0.2 mrad were re-excited to 0.3-0.4 mrad, so
+#:   bounces below 5 % of the first are timing noise (``floor_rel``);
+#: * a command held for three cycles kicked the motor into its limit for one or two cycles,
+#:   4.6 % of the final window, so up to 10 % is allowed (``tol_sat``).  An unstable contact
+#:   chatters between the limits far more: SEA TC-DF with K_d = 20 is saturated 39 % of the
+#:   time after the collision, and its second bounce is higher than the first.
+REALTIME_VERDICT: dict[str, float] = {"floor_rel": 0.05, "tol_sat": 0.10}
 
 
 def collision_verdict(r: SimResult, t_collision: float, joint: int = 0, *, tol_sat: float = 0.01,
                       settle: float = 2.0, peak_threshold: float = 2e-4, peak_tol: float = 1e-5,
-                      decay: float = 0.5) -> CollisionVerdict:
+                      decay: float = 0.5, floor_rel: float = 0.0) -> CollisionVerdict:
     """Judge the post-collision response of one joint of ``r``.
 
     :param tol_sat: largest saturation fraction allowed over the final ``settle`` seconds
         (at most half of the time after the collision).
     :param peak_tol: absolute slack [rad] when comparing successive bounce heights.
     :param decay: the final peak-to-peak must be below ``decay`` times the first bounce.
+    :param floor_rel: bounces lower than ``floor_rel`` times the first one are left out of
+        the "every bounce no higher than the one before" test (0 for deterministic runs;
+        see :data:`REALTIME_VERDICT` for runs against the wall clock).  A limit cycle or
+        growth is still caught: it keeps the bounces above the floor, and ``decay`` bounds
+        what is left at the end.
     """
     post = r.t >= t_collision
     # the final window never reaches back into the first half of the post-collision time
     settle = min(settle, 0.5 * (float(r.t[-1]) - t_collision))
     final = r.t >= max(t_collision, float(r.t[-1]) - settle)
     q = r.q[:, joint]
-    finite = bool(np.all(np.isfinite(q)))
+    finite = bool(np.all(np.isfinite(q[post])))  # what happened before the collision is not judged
     sat_post = float(r.saturated[post, joint].mean()) if post.any() else 0.0
     sat_final = float(r.saturated[final, joint].mean()) if final.any() else 0.0
     ptp = float(np.ptp(q[final])) if final.any() and finite else math.inf
     g = float(growth_rate(r.t[post], r.qdot[post, joint:joint + 1], window=0.25)[0]) if post.sum() > 8 else math.nan
     qf = float(np.median(q[final])) if final.any() else math.nan
     peaks = bounce_peaks(q[post] - qf, peak_threshold) if finite else []
-    decreasing = all(b <= a + peak_tol for a, b in zip(peaks, peaks[1:]))
+    judged = [p for p in peaks if p >= floor_rel * peaks[0]] if peaks else []
+    decreasing = all(b <= a + peak_tol for a, b in zip(judged, judged[1:]))
     died_down = ptp < decay * peaks[0] if peaks else ptp < peak_threshold
     stable = finite and sat_final < tol_sat and decreasing and died_down
     return CollisionVerdict(stable, sat_post, sat_final, ptp, g, peaks[:50], decreasing)

@@ -14,8 +14,8 @@ frames until ``rx_budget`` of the period has passed, check plausibility, publish
 Safety:
 
 * enable only through ``~/enable``, which runs the profile's handshake and answers
-  when it completed (or why it failed); ``~/disable`` and every fault run the
-  disable handshake and command zero torque;
+  when it completed (or why it failed; before the cycle runs, that it has not started);
+  ``~/disable`` and every fault run the disable handshake and command zero torque;
 * command watchdog: no acceptable command for ``watchdog_cycles`` -> zero torque
   and disable (latched until ``~/enable``);
 * plausibility: non-finite values, an encoder step above ``max_step`` rad in one
@@ -147,6 +147,7 @@ class HardwareNode(Node):
         self.create_timer(1.0, self._publish_diagnostics)
         self._lock = threading.Lock()
         self._stop = threading.Event()
+        self._cycling = threading.Event()   # set once the cyclic exchange runs (after min_subscribers)
         self._thread = threading.Thread(target=self._loop, name="hardware-cycle", daemon=True)
         self._thread.start()
         self.get_logger().info(f"hardware ready: {self.profile.name} on {self.bus.channel_info} at "
@@ -226,6 +227,7 @@ class HardwareNode(Node):
                     self.get_logger().error(f"cycle thread keeps default scheduling: {exc}")
             while self.pub_link.get_subscription_count() < self.min_subscribers and not self._stop.is_set():
                 time.sleep(0.01)
+            self._cycling.set()
             t_next = time.monotonic()
             while not self._stop.is_set():
                 t_next += self.T
@@ -321,6 +323,11 @@ class HardwareNode(Node):
         return False, f"{what}: no answer within {timeout:g} s"
 
     def _srv_enable(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        if not self._cycling.is_set():  # the handshake's answers arrive only with the cyclic exchange
+            res.success = False
+            res.message = (f"not enabled: the cycle has not started (it waits for {self.min_subscribers} "
+                           f"subscribers of joint_states, {self.pub_link.get_subscription_count()} so far)")
+            return res
         timeout = sum(s.timeout_ms for s in self.profile.handshake["enable"]) * 1e-3 + 0.5
         ok, msg = self._run_handshake("enable", timeout)
         res.success, res.message = ok, ("enabled after the handshake" if ok else f"not enabled: {msg}")

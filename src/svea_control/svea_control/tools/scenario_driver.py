@@ -32,7 +32,9 @@ from ..nodes.common import declare, init, spin_nodes
 class ScenarioDriver(Node):
     """Publishes a scenario's set-points shifted to the plant's time base."""
 
-    def __init__(self, scenario: Scenario | None = None, **kwargs: Any) -> None:
+    def __init__(self, scenario: Scenario | None = None, *, armed: bool = True, **kwargs: Any) -> None:
+        """:param armed: with the auto offset, schedule once the loop closes; ``False`` waits
+            for :meth:`arm` as well (a bring-up that first enables the hardware)."""
         kwargs.setdefault("namespace", topics.NAMESPACE)
         super().__init__(topics.SCENARIO_DRIVER, **kwargs)
         f = declare(self, "scenario_file", "main", "scenario YAML (path or name under config/scenarios)",
@@ -57,6 +59,7 @@ class ScenarioDriver(Node):
         self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag, qos.DIAGNOSTICS)
         self.plant_ns = -1
         self.saw_command = False
+        self.armed = armed
         self.published = False
         if self.t0_ns is not None:
             self._publish_schedule()
@@ -71,9 +74,13 @@ class ScenarioDriver(Node):
 
     def _on_state(self, msg: JointState) -> None:
         self.plant_ns = max(self.plant_ns, stamp_to_ns(msg.header.stamp))
-        if self.t0_ns is None and self.saw_command:
+        if self.t0_ns is None and self.saw_command and self.armed:
             self.t0_ns = self.plant_ns + self.lead_ns
             self._publish_schedule()
+
+    def arm(self) -> None:
+        """Let the auto offset schedule the scenario: ``lead`` after the next state."""
+        self.armed = True
 
     def _on_cmd(self, msg: JointState) -> None:
         self.saw_command = True

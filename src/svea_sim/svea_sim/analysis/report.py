@@ -12,7 +12,7 @@ import numpy as np
 from svea_control.core.config import load_controller
 from svea_control.core.params import ImpedanceGains
 
-from ..metrics import collision_verdict
+from ..metrics import REALTIME_VERDICT, collision_verdict
 from ..plant import PlantParams
 from .ideal import ideal_impedance_response
 from .metrics import energy_check, ffill, q_d_steps, saturation_fraction, step_response, to_sim_result, tracking
@@ -104,7 +104,7 @@ def analyze(run: RunData, joint: int = 0) -> dict[str, Any]:
         t_col = run.scenario.last_step_time
         if float(run.t[-1]) - t_col >= 0.5:
             m = sim.window(0.0)
-            v = collision_verdict(_cut(sim, m), t_col, joint)
+            v = collision_verdict(_cut(sim, m), t_col, joint, **({} if run.lockstep else REALTIME_VERDICT))
             res["collision"] = {"t": t_col, "stable": v.stable, "bounce_peaks_rad": v.bounce_peaks[:10],
                                 "saturation_fraction": v.saturation_fraction,
                                 "final_peak_to_peak_rad": v.final_peak_to_peak}

@@ -61,6 +61,11 @@ class RunData:
     def dt(self) -> float:
         return 1.0 / self.rate_hz
 
+    @property
+    def lockstep(self) -> bool:
+        """True when the recorded plant ran in lockstep (deterministic, no wall clock)."""
+        return any(node.endswith("/plant") and p.get("mode") == "lockstep" for node, p in self.parameters.items())
+
 
 def _params(meta: dict[str, dict[str, str]]) -> dict[str, dict[str, Any]]:
     out = {}
