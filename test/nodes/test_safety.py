@@ -27,8 +27,10 @@ PERIOD_NS = 1e9 / RATE
 # The plant's default watchdog is 10 cycles; at 500 Hz on this shared 2-core machine (with
 # the test process listening too) the plant sees 15-cycle stretches without a fresh
 # command in a few seconds of normal running, so 10 trips spuriously in a quarter to half
-# of the runs. 50 cycles (100 ms) keeps the kill the only trip.
-WATCHDOG_CYCLES = 50
+# of the runs. 50 cycles (100 ms) kept the kill the only trip on a quiet machine; with
+# another process keeping one core busy, 100 ms gaps happen too (a spurious trip before the
+# kill was seen), so 100 cycles (200 ms).
+WATCHDOG_CYCLES = 100
 MARGIN_CYCLES = 40         # this machine is shared and noisy
 
 
