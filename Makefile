@@ -63,17 +63,20 @@ test: bootstrap
 
 # The main job: the ROS graph (plant, torque_controller, impedance_controller as
 # separate processes, realtime, the recorder writing run.mcap) plays the main
-# scenario, svea-analyze reports on the recording, then the offline simulator
-# runs the SvEA/SEA comparison of Sec. V-B. 500 Hz by default: across
-# processes on a 2-core VM most commands miss a 1 ms period (README, "How fast
-# the loop closes"), and at 1 kHz with the recorder the contact goes unstable
-# from the delay; e.g. make demo DEMO_RATE=3000 DEMO_CONTROLLER=sim_svea_tc_df
+# scenario, svea-analyze reports on the recording (verdict, energy, plots), then
+# the offline simulator runs the SvEA/SEA comparison of Sec. V-B. 500 Hz by
+# default: across processes on a 2-core VM most commands miss a 1 ms period
+# (README, "How fast the loop closes"). --no-record: the bring-up's own observer
+# does not subscribe the cyclic topics as well (the recording has them); with it,
+# a fifth process reading every cycle, 64-74 % of the commands came late at
+# 500 Hz, without it 14-15 %. E.g. make demo DEMO_RATE=3000 DEMO_CONTROLLER=sim_svea_tc_df
 # DEMO_ARGS="--direct --rt-priority 80", or DEMO_ARGS="--mode lockstep".
 DEMO_RATE       ?= 500
 DEMO_CONTROLLER ?= sim_svea_tc_df_500hz
 DEMO_ARGS       ?=
 demo: bootstrap
-	$(VENV)/bin/svea-bringup --rate $(DEMO_RATE) --controller $(DEMO_CONTROLLER) --out runs/demo/graph $(DEMO_ARGS)
+	$(VENV)/bin/svea-bringup --rate $(DEMO_RATE) --controller $(DEMO_CONTROLLER) --out runs/demo/graph \
+		--no-record $(DEMO_ARGS)
 	$(VENV)/bin/svea-analyze runs/demo/graph/run.mcap --plots runs/demo/graph/analysis \
 		--report runs/demo/graph/analysis/report.md --json runs/demo/graph/analysis/metrics.json
 	$(VENV)/bin/svea-sim demo --out runs/demo/offline

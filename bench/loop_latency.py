@@ -6,6 +6,9 @@ ping-pong between two processes measured in the same run as the floor.
 Deployments:
 
 * ``separate`` -- plant, torque and impedance nodes in three processes (DDS);
+* ``separate_at_tick`` -- the same, with the plant integrating each period at the
+  tick before it publishes (``integrate_on_answer: false``): the baseline for the
+  plant's integrate-on-answer;
 * ``composed`` -- the three nodes in one process on one executor (still DDS);
 * ``direct``   -- composed, and the cycle's data path is in-process calls
   (plant -> impedance -> torque -> plant, as a controller manager runs
@@ -36,8 +39,11 @@ import pingpong  # noqa: E402
 
 from svea_sim.bringup import RunConfig, run  # noqa: E402
 
-CONTROLLER = {1000.0: "sim_svea_tc_df_1khz", 3000.0: "sim_svea_tc_df"}
-DEPLOYMENTS = {"separate": dict(composed=False, direct=False), "composed": dict(composed=True, direct=False),
+CONTROLLER = {500.0: "sim_svea_tc_df_500hz", 1000.0: "sim_svea_tc_df_1khz", 3000.0: "sim_svea_tc_df"}
+DEPLOYMENTS = {"separate": dict(composed=False, direct=False),
+               # baseline in the same run: the plant integrates at the tick, before it publishes
+               "separate_at_tick": dict(composed=False, direct=False, extra={"plant": {"integrate_on_answer": False}}),
+               "composed": dict(composed=True, direct=False),
                "direct": dict(composed=True, direct=True),
                "direct_fifo": dict(composed=True, direct=True, rt_priority=80)}
 

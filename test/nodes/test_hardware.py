@@ -91,6 +91,7 @@ class Graph:
         args = ["--params-file", str(params(tmp_path, extra))]
         self.link = ros.collect(JointState, "joint_states", qos.RECORD)
         self.motor = ros.collect(JointState, "motor_states", qos.RECORD)
+        self.cmds = ros.collect(JointState, "motor_torque_cmd", qos.RECORD)
         self.qd = ros.publisher(JointState, "q_d", qos.SETPOINT)
         self.torque = procs.start("torque_controller", TORQUE_MODULE, args)
         self.imp = procs.start("impedance_controller", IMPEDANCE_MODULE, args)
@@ -177,12 +178,15 @@ def test_enable_only_through_the_handshake_and_watchdog(domain, procs, ros, tmp_
     assert max(abs(m.effort[0]) for _, m in ros.snapshot(g.motor)) > 1.0
     # kill the torque node: the watchdog zeroes the torque and disables within its 100 cycles
     g.torque.popen.send_signal(signal.SIGKILL)
-    t_kill = g.last_k()
-    g.wait_k(t_kill + 200)
+    assert g.torque.wait(5.0) == -signal.SIGKILL
+    g.wait_k(g.last_k() + 200)
     d = ros.wait_diag(HW, lambda d: d.get("watchdog_trips", 0) >= 1, timeout=10.0)
     assert d["enabled"] is False and "watchdog" in d["fault"]
-    late = [(k_of(m), m.effort[0]) for _, m in ros.snapshot(g.motor) if k_of(m) > t_kill + 100 + 20]
-    assert late and all(e == 0.0 for _, e in late)
+    # counted from the last command the dead node sent (the test's own view of the cycle
+    # lags behind under load, so the cycle at the kill is not taken from it)
+    k_last_cmd = max(k_of(m) for _, m in ros.snapshot(g.cmds))
+    late = [(k_of(m), m.effort[0]) for _, m in ros.snapshot(g.motor) if k_of(m) > k_last_cmd + 100 + 20]
+    assert late and all(e == 0.0 for _, e in late), (k_last_cmd, [x for x in late if x[1] != 0.0][:10])
     assert g.src.alive()
 
 

@@ -541,7 +541,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"svea-bringup: error: {exc}", file=sys.stderr)
         return 2
     print(format_summary(s))
-    print(f"summary, params and plots in {cfg.out}/")
+    print(f"summary, params and plots in {cfg.out}/" if cfg.record else
+          f"summary and params in {cfg.out}/ (--no-record: for the verdict and plots, svea-analyze the recording)")
     return 0 if s["completed"] and s["clean_shutdown"] else 1
 
 

@@ -14,7 +14,14 @@ Modes (parameter ``mode``):
 * ``realtime``: fixed rate against the wall clock (sleep, then spin for the last
   ``spin_margin_us``), applying the newest command.  Commands are counted as on
   time (arrived before the next tick), late (arrived after it; used if still the
-  newest and at most ``max_command_age`` cycles old) or missing.
+  newest and at most ``max_command_age`` cycles old) or missing.  The period a
+  command is applied over is integrated as soon as the command answering the
+  newest state arrives, so that at the tick the next state is only published (the
+  RK4 sub-steps take about a quarter of the period at 500 Hz-3 kHz here, and used to
+  delay every state by that much); without an answer by the tick, the period is
+  integrated at the tick with the command rule's choice.  Either way the same
+  command is applied over the same period: the trajectory does not change
+  (``integrate_on_answer: false`` integrates at every tick, the old behaviour).
 
 Command rule: a command whose stamp is older than ``max_command_age`` cycles is
 refused (counted as stale); a malformed command (wrong length, NaN, |tau_m| above
@@ -129,6 +136,8 @@ class PlantNode(Node):
                 "watchdog trips", lo=0.001, read_only=True)
         declare(self, "spin_margin_us", 150.0, "realtime: busy-wait this long before each tick [us]", lo=0.0,
                 read_only=True)
+        declare(self, "integrate_on_answer", True, "realtime: integrate the period as soon as the command "
+                "answering the newest state arrives (false: at the tick, before publishing)", read_only=True)
         declare(self, "rt_priority", 0, "SCHED_FIFO priority of the cycle thread (0: default policy)", lo=0,
                 hi=99, integer=True, read_only=True)
         declare(self, "cpu_affinity", [-1], "CPUs for the cycle thread ([-1]: any)", read_only=True)
@@ -156,6 +165,7 @@ class PlantNode(Node):
         self.max_age = int(g["max_command_age"])
         self.lockstep_timeout = float(g["lockstep_timeout"])
         self.spin_margin = float(g["spin_margin_us"]) * 1e-6
+        self.integrate_on_answer = bool(self.get_parameter("integrate_on_answer").value)
         self.rt_priority = int(self.get_parameter("rt_priority").value)
         self.cpu_affinity = [int(c) for c in self.get_parameter("cpu_affinity").value if int(c) >= 0]
         self.names = list(g["joint_names"])
@@ -172,6 +182,7 @@ class PlantNode(Node):
         # the command rule, shared with the hardware node: k, sto, standby, counts, latency live there
         self.gate = CommandGate(n, self.actuator.tau_m_max, self.rate_hz, self.max_age, self.watchdog_cycles)
         self.counts = self.gate.counts
+        self.counts["integrated_on_answer"] = 0   # realtime periods integrated before their tick
         self.latency = self.gate.latency
         self.tau_m = np.zeros(n)
         self.finished = False
@@ -191,6 +202,8 @@ class PlantNode(Node):
         self.create_timer(1.0, self._publish_diagnostics)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self._answer = threading.Event()    # realtime: the command answering the newest state is in
+        self._newest_ns = -1                # stamp of the newest published state
         # The cycle thread and the executor thread share the GIL; Python's default
         # 5 ms switch interval would let one hold it for a whole 15 cycles at 3 kHz.
         sys.setswitchinterval(min(sys.getswitchinterval(), 1e-4))
@@ -235,6 +248,8 @@ class PlantNode(Node):
         self.gate.admit(cmd, now)
         if self.mode == "lockstep":
             self._lockstep_step(cmd)
+        elif cmd.stamp_ns == self._newest_ns:
+            self._answer.set()
 
     # -- the cycle ---------------------------------------------------------------------------------
     def stamp(self, k: int | None = None) -> int:
@@ -252,6 +267,8 @@ class PlantNode(Node):
         tj = self.plant.tau_j(x)
         link = LinkState(ns, quantize(x[0], self.enc_res), x[1].copy(), quantize(tj, self.tj_res))
         motor = MotorState(ns, quantize(x[2], self.enc_res), x[3].copy(), self.tau_m.copy())
+        self._answer.clear()
+        self._newest_ns = ns
         self.gate.published(ns)
         self._publish_msgs(link, motor)
 
@@ -320,15 +337,26 @@ class PlantNode(Node):
         self._publish_state()
         while not self._stop.is_set() and not self.finished:
             t_next += self.T
+            # the answer to the state just published, before the tick: integrate now
+            early = self.integrate_on_answer and self._answer.wait(max(0.0, t_next - self.spin_margin
+                                                                       - time.monotonic()))
+            if early:
+                self.counts["integrated_on_answer"] += 1
+                self._cycle_period()
             self._wait_until(t_next)
             if time.monotonic() - t_next > self.T:
                 self.counts["overruns"] += 1
                 t_next = time.monotonic()
-            tau = self._select_command()
-            self._watchdog(tau is not None)
-            self._advance(np.zeros(self.n) if self.sto or tau is None else tau)
+            if not early:
+                self._cycle_period()
             self._publish_state()
         self.get_logger().info(f"plant finished at t = {self.stamp() * 1e-9:.3f} s")
+
+    def _cycle_period(self) -> None:
+        """Apply the command rule's choice over the period after the newest state."""
+        tau = self._select_command()
+        self._watchdog(tau is not None)
+        self._advance(np.zeros(self.n) if self.sto or tau is None else tau)
 
     # direct (composed in one process) ---------------------------------------------------------------
     def attach(self, impedance: Any, torque: Any) -> None:
