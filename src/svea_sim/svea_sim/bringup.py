@@ -306,16 +306,9 @@ def to_result(rec: Recording, rate_hz: float, scenario, tau_m_max: np.ndarray) -
     last = int(np.flatnonzero(valid)[-1]) + 1 if valid.any() else 0
     k = np.arange(last)
     t = k / rate_hz
-    cut = {f: v[:last].copy() for f, v in a.items()}
-    for f, v in cut.items():  # fill the rare gaps (a lost sample) with the previous value,
-        for j in range(v.shape[1]):  # and leading ones (the first cycles) with the first value
-            col = v[:, j]
-            bad = np.isnan(col)
-            if bad.any() and (~bad).any():
-                first = int(np.argmax(~bad))
-                idx = np.where(~bad, np.arange(col.size), first)
-                np.maximum.accumulate(idx, out=idx)
-                col[:] = col[idx]
+    from .analysis.metrics import ffill
+    # the rare gaps (a lost sample) get the previous value, leading ones the first value
+    cut = {f: ffill(v[:last]) for f, v in a.items()}
     qddot = np.gradient(cut["qdot"], 1.0 / rate_hz, axis=0) if last > 1 else np.zeros_like(cut["qdot"])
     tau_ext = np.array([scenario.tau_ext(ti) for ti in t]) if last else np.zeros((0, rec.a["q"].shape[1]))
     sat = np.abs(cut["tau_m"]) >= tau_m_max[None, :] * (1.0 - 1e-9)
