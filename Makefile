@@ -68,8 +68,8 @@ test: bootstrap
 # default: across processes on a 2-core VM most commands miss a 1 ms period
 # (README, "How fast the loop closes"). --no-record: the bring-up's own observer
 # does not subscribe the cyclic topics as well (the recording has them); with it,
-# a fifth process reading every cycle, 64-74 % of the commands came late at
-# 500 Hz, without it 14-15 %. E.g. make demo DEMO_RATE=3000 DEMO_CONTROLLER=sim_svea_tc_df
+# a fifth process reading every cycle, 64 % of the commands came late at 500 Hz,
+# 33 % without it in the next run. E.g. make demo DEMO_RATE=3000 DEMO_CONTROLLER=sim_svea_tc_df
 # DEMO_ARGS="--direct --rt-priority 80", or DEMO_ARGS="--mode lockstep".
 DEMO_RATE       ?= 500
 DEMO_CONTROLLER ?= sim_svea_tc_df_500hz
