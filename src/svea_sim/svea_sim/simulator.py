@@ -20,11 +20,14 @@ from typing import Callable
 import numpy as np
 
 from svea_control.core import (ActuatorParams, ConfigError, GravityModel, ImpedanceController,
-                               ImpedanceGains, JointEstimate, SignalChain, SignalChainParams,
-                               TorqueGains, TorqueLoopInput, make_torque_controller)
+                               ImpedanceGains, JointEstimate, SignalChainParams, TorqueGains, TorqueLoopInput,
+                               make_torque_controller)
 
+from svea_control.runtime import ControlCycle, ControllerChain, ImpedanceStage, TorqueStage
+
+from .joint import SimulatedJoint
 from .plant import QDOT, THETADOT, FJRPlant, PlantParams
-from .scenario import Scenario, cycle_stamp_ns
+from .scenario import Scenario
 
 ProgressFn = Callable[[float], None]
 
@@ -95,7 +98,9 @@ class Simulation:
             progress: ProgressFn | None = None) -> SimResult:
         """Controller at ``signal.rate_hz`` with the full signal chain.
 
-        ``substeps`` RK4 steps per control period; by default enough for the
+        Runs the stack's one control cycle (:class:`~svea_control.runtime.ControlCycle`:
+        the plant read, signal chain, (6), the torque law, the plant written) in a plain
+        loop.  ``substeps`` RK4 steps per control period; by default enough for the
         plant's fastest time scale (:meth:`FJRPlant.substeps_for`).
         """
         sp = self.signal
@@ -103,41 +108,30 @@ class Simulation:
             substeps = self.plant.substeps_for(sp.dt)
         if substeps < 1:
             raise ConfigError("substeps", f"must be >= 1, got {substeps}")
-        T, h = sp.dt, sp.dt / substeps
-        steps = int(round(scenario.duration / T))
-        plant, chain = self.plant, SignalChain(sp, self.n)
-        x = plant.rest_state(scenario.q0)
+        steps = int(round(scenario.duration / sp.dt))
+        plant = self.plant
+        joint = SimulatedJoint(plant, sp.rate_hz, scenario.q0, substeps=substeps, tau_ext=scenario.tau_ext_ns)
         self.torque.reset()
-        chain.reset(x[0], x[2], plant.tau_j(x))
-        tau_applied = np.zeros(self.n)
+        tq = TorqueStage(self.torque, sp.dt)
+        chain = ControllerChain(ImpedanceStage(self.impedance), sp, tq, sp, scenario.q_d_ns, self.n)
+        cycle = ControlCycle(joint, chain, delay_samples=sp.delay_samples)
         log = _Log(steps, self.n)
         every = max(1, steps // 200)
         for k in range(steps):
-            ns = cycle_stamp_ns(k, sp.rate_hz)
-            t = ns * 1e-9
-            tau_ext = scenario.tau_ext_ns(ns)
-            tj = plant.tau_j(x)
-            est = chain.update(*chain.measure(x[0], x[2], tj))
-            q_d = scenario.q_d_ns(ns)
-            tau_d = self.impedance.tau_d(est.q, est.qdot, q_d)
-            tau_d_dot = self.impedance.tau_d_dot(est.q, est.qdot, est.qddot)
-            tau_cmd = self.torque.step(TorqueLoopInput(est, tau_d, tau_d_dot), T)
-            if sp.delay_samples == 0:
-                tau_applied = tau_cmd
-            qddot, _, _ = plant.accelerations(x, tau_applied, tau_ext)
-            log.add(t, q=x[0], qdot=x[QDOT], qddot=qddot, qddot_c=est.qddot, theta=x[2], tau_j=tj,
-                    tau_d=tau_d, tau_m=tau_applied, q_d=q_d, tau_ext=tau_ext, saturated=self.torque.saturated)
-            for _ in range(substeps):
-                x = plant.rk4(x, tau_applied, tau_ext, h)
-            if sp.delay_samples == 1:
-                tau_applied = tau_cmd
-            if not np.all(np.isfinite(x)):
+            res = cycle.step()
+            x = joint.x_prev
+            qddot, tj = plant.link_acceleration(x, joint.tau_ext)
+            o = res.out
+            log.add(res.reading.stamp_ns * 1e-9, q=x[0], qdot=x[QDOT], qddot=qddot, qddot_c=o.est.qddot,
+                    theta=x[2], tau_j=tj, tau_d=o.tau_d, tau_m=res.tau_m, q_d=o.q_d, tau_ext=joint.tau_ext,
+                    saturated=self.torque.saturated)
+            if not np.all(np.isfinite(joint.x)):
                 break
             if progress is not None and k % every == 0:
                 progress(k / steps)
         if progress is not None:
             progress(1.0)
-        return log.result(self._meta(scenario, "discrete", T, substeps))
+        return log.result(self._meta(scenario, "discrete", sp.dt, substeps))
 
     # -- ideal, Sec. V-A ---------------------------------------------------------------------
     def _ideal_est(self, x: np.ndarray, tau_ext: np.ndarray) -> JointEstimate:

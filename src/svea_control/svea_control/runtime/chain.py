@@ -1,0 +1,101 @@
+"""The controller chain of one cycle: signal chain -> impedance law (6) -> torque law.
+
+One :class:`SignalFrontEnd` serves both controllers while their signal-chain
+parameters agree on what the impedance law uses (rate, encoder resolution and
+the q' and q'' cut-offs): the signals are then computed once per cycle.  When a
+change makes them differ, the impedance law gets its own copy of the chain
+(with the filter states at the moment of the split, so no signal jumps) and
+keeps it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from ..core.params import SignalChainParams
+from ..core.signals import JointEstimate
+from .front_end import SignalFrontEnd
+from .joint import JointReading
+from .stages import ImpedanceStage, TorqueStage
+
+IMPEDANCE_SIGNALS = ("rate_hz", "encoder_resolution", "fc_qdot", "fc_qddot")
+"""The signal-chain parameters the impedance law's signals depend on."""
+
+
+def same_impedance_signals(a: SignalChainParams, b: SignalChainParams) -> bool:
+    return all(getattr(a, k) == getattr(b, k) for k in IMPEDANCE_SIGNALS)
+
+
+@dataclass
+class ChainOutput:
+    """What one cycle of the chain produced (arrays of shape (N,))."""
+
+    est: JointEstimate
+    q_d: np.ndarray
+    tau_d: np.ndarray
+    tau_d_dot: np.ndarray
+    tau_m: np.ndarray
+
+
+class ControllerChain:
+    """Impedance stage then torque stage, evaluated on one reading per cycle.
+
+    :param impedance: the impedance stage, with ``impedance_signal`` its signal chain;
+    :param torque: the torque stage, with ``torque_signal``;
+    :param q_d: the desired position in force at a stamp (e.g. a
+        :class:`~svea_control.runtime.stages.SetpointSchedule`'s ``at``).
+    """
+
+    def __init__(self, impedance: ImpedanceStage, impedance_signal: SignalChainParams,
+                 torque: TorqueStage, torque_signal: SignalChainParams,
+                 q_d: Callable[[int], np.ndarray], n: int) -> None:
+        self.impedance, self.torque, self.q_d = impedance, torque, q_d
+        self.n = n
+        self.front = SignalFrontEnd(torque_signal, n)
+        self.impedance_signal = impedance_signal
+        self.front_imp: SignalFrontEnd | None = (None if same_impedance_signals(impedance_signal, torque_signal)
+                                                 else SignalFrontEnd(impedance_signal, n))
+        self._zero = np.zeros(n)
+
+    @property
+    def shared(self) -> bool:
+        """True while one signal chain serves both controllers."""
+        return self.front_imp is None
+
+    def restart(self) -> None:
+        """Start the signal chains over at the next reading."""
+        self.front.restart()
+        if self.front_imp is not None:
+            self.front_imp.restart()
+
+    def _retune(self, s_t: SignalChainParams | None, s_i: SignalChainParams | None) -> None:
+        if s_i is not None:
+            self.impedance_signal = s_i
+        if s_t is not None:
+            self.front.set_params(s_t)
+        if self.front_imp is None:
+            if not same_impedance_signals(self.impedance_signal, self.front.params):
+                # split before this cycle's update: the impedance chain continues from the shared state
+                self.front_imp = self.front.fork(self.impedance_signal)
+        elif s_i is not None:
+            self.front_imp.set_params(s_i)
+
+    def update(self, r: JointReading) -> ChainOutput:
+        """One cycle: tuning handed over, signals, (6), the torque law."""
+        imp, tq = self.impedance, self.torque
+        s_t, s_i = tq.begin(), imp.begin()
+        if s_t is not None or s_i is not None:
+            self._retune(s_t, s_i)
+        if imp.restart_chain:  # the impedance node's reset re-primes its signals only
+            if self.front_imp is None:
+                self.front_imp = self.front.fork(self.impedance_signal)
+            self.front_imp.restart()
+        est = self.front.update(r.q, r.theta, r.tau_j)
+        est_i = est if self.front_imp is None else self.front_imp.update(r.q, self._zero, r.tau_j)
+        q_d = self.q_d(r.stamp_ns)
+        tau_d, tau_d_dot = imp.update(est_i, q_d)
+        tau_m = tq.update(est, tau_d, tau_d_dot)
+        return ChainOutput(est, q_d, tau_d, tau_d_dot, tau_m)

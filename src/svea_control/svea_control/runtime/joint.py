@@ -1,0 +1,48 @@
+"""The joint interface of the cycle: what a joint host reads and writes each period.
+
+Implemented by the simulated plant (:class:`svea_sim.joint.SimulatedJoint`) and by
+the CAN joint (:class:`svea_control.hal.can_joint.CanJoint`), as a ros2_control
+hardware interface is by a simulator and a robot driver.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+
+@dataclass
+class JointReading:
+    """Link and motor state of cycle ``k``, shape (N,) each.
+
+    ``q``, ``theta``, ``tau_j`` as measured (encoder / sensor resolution);
+    ``qdot``, ``thetadot`` as the joint reports them; ``tau_m`` the motor torque
+    applied over the period that ended at this sample."""
+
+    k: int
+    stamp_ns: int
+    q: np.ndarray
+    qdot: np.ndarray
+    tau_j: np.ndarray
+    theta: np.ndarray
+    thetadot: np.ndarray
+    tau_m: np.ndarray
+
+
+class JointInterface(Protocol):
+    """``read()`` the state of the current cycle, then ``write(tau_m)`` the motor torque
+    to hold over the period that follows it."""
+
+    n: int
+    rate_hz: float
+
+    def read(self) -> JointReading | None:
+        """This cycle's state, or None when the joint sent none (the cycle then commands
+        nothing new and counts it)."""
+        ...
+
+    def write(self, tau_m: np.ndarray) -> None:
+        """Apply ``tau_m`` over the coming period (the joint clamps to its limit)."""
+        ...

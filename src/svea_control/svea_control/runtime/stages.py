@@ -1,0 +1,185 @@
+"""The two controllers as stages of one cycle, ROS-free.
+
+A stage holds one control law of :mod:`svea_control.core` and what the cycle
+needs around it: its gains handed over at a cycle boundary (:class:`Handover`),
+enable / disable / reset requests from the executor thread applied at the next
+cycle, and its counters.  The nodes own the stages (for parameters, services and
+diagnostics); whoever runs the cycle -- a topic callback, the joint host's cycle
+thread, the offline simulator -- calls ``begin`` and ``update`` once per cycle.
+"""
+
+from __future__ import annotations
+
+import bisect
+import threading
+from dataclasses import dataclass
+from typing import Generic, TypeVar
+
+import numpy as np
+
+from ..core.impedance import ImpedanceController
+from ..core.params import ImpedanceGains, SignalChainParams, TorqueGains
+from ..core.signals import JointEstimate
+from ..core.torque import TorqueController, TorqueLoopInput
+from .handover import Handover
+
+G = TypeVar("G")
+
+
+@dataclass(frozen=True)
+class Tuning(Generic[G]):
+    """A gain and filter change: both apply at the same cycle boundary (None: unchanged)."""
+
+    gains: G | None = None
+    signal: SignalChainParams | None = None
+
+
+class _Requests:
+    """Enable / disable / reset asked for by the executor thread, done by the cycle."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._enable: bool | None = None
+        self._reset = False
+
+    def enable(self, on: bool) -> None:
+        with self._lock:
+            self._enable = on
+
+    def reset(self) -> None:
+        with self._lock:
+            self._reset = True
+
+    def take(self) -> tuple[bool | None, bool]:
+        if self._enable is None and not self._reset:
+            return None, False
+        with self._lock:
+            out = (self._enable, self._reset)
+            self._enable, self._reset = None, False
+        return out
+
+
+class TorqueStage:
+    """The inner torque loop (10)/(12), (16)/(18), (43)/(37) or (44) for one cycle.
+
+    Disabled, it commands zero (safe torque off) while its filters stay warm;
+    enabling resets the integrators.  A non-finite output is counted, the law is
+    reset and zero is commanded.  Gain changes are bumpless: the law's integrator
+    absorbs the output step (:meth:`TorqueController.set_gains` with this cycle's input).
+    """
+
+    def __init__(self, ctrl: TorqueController, dt: float, enabled: bool = True) -> None:
+        self.ctrl = ctrl
+        self.dt = dt
+        self.enabled = enabled
+        self.tuning: Handover[Tuning[TorqueGains]] = Handover()
+        self.requests = _Requests()
+        self.counts = {"nonfinite_output": 0}
+        self._gains: TorqueGains | None = None
+        self._zero = np.zeros(ctrl.actuator.n)
+
+    @property
+    def gains(self) -> TorqueGains:
+        return self.ctrl.gains
+
+    def begin(self) -> SignalChainParams | None:
+        """Start a cycle: take requests and handed-over tuning; returns the new
+        signal-chain parameters to apply before this cycle's update (or None)."""
+        enable, reset = self.requests.take()
+        if enable is not None:
+            if enable and not self.enabled:
+                self.ctrl.reset()
+            self.enabled = enable
+        if reset:
+            self.ctrl.reset()
+        t = self.tuning.take()
+        if t is None:
+            return None
+        if t.gains is not None:
+            self._gains = t.gains
+        return t.signal
+
+    def update(self, est: JointEstimate, tau_d: np.ndarray, tau_d_dot: np.ndarray) -> np.ndarray:
+        """tau_m for this cycle; advances the law's states by one period."""
+        inp = TorqueLoopInput(est, tau_d, tau_d_dot)
+        if self._gains is not None:
+            self.ctrl.set_gains(self._gains, inp)
+            self._gains = None
+        if not self.enabled:
+            return self._zero
+        tau_m = self.ctrl.step(inp, self.dt)
+        if not np.all(np.isfinite(tau_m)):
+            self.counts["nonfinite_output"] += 1
+            self.ctrl.reset()
+            return self._zero
+        return tau_m
+
+
+class ImpedanceStage:
+    """The impedance law (6) for one cycle: tau_d and d(tau_d)/dt.
+
+    Disabled, it outputs tau_d = 0.  The law is static: a gain change applies at
+    the next cycle with nothing to carry over."""
+
+    def __init__(self, law: ImpedanceController, enabled: bool = True) -> None:
+        self.law = law
+        self.enabled = enabled
+        self.tuning: Handover[Tuning[ImpedanceGains]] = Handover()
+        self.requests = _Requests()
+        self.restart_chain = False  # set by begin() when a reset asks the signal chain to start over
+        self._zero = np.zeros(law.gains.n)
+
+    @property
+    def gains(self) -> ImpedanceGains:
+        return self.law.gains
+
+    def begin(self) -> SignalChainParams | None:
+        """Start a cycle: take requests and tuning; returns new signal parameters or None."""
+        enable, reset = self.requests.take()
+        if enable is not None:
+            self.enabled = enable
+        self.restart_chain = reset
+        t = self.tuning.take()
+        if t is None:
+            return None
+        if t.gains is not None:
+            self.law.set_gains(t.gains)
+        return t.signal
+
+    def update(self, est: JointEstimate, q_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(tau_d, d tau_d / dt) of (6) for this cycle."""
+        if not self.enabled:
+            return self._zero, self._zero
+        law = self.law
+        return law.tau_d(est.q, est.qdot, q_d), law.tau_d_dot(est.q, est.qdot, est.qddot)
+
+
+class SetpointSchedule:
+    """Timed q_d set-points: each applies from its stamp on (in arrival order for equal
+    stamps).  Added from any thread, read by the cycle."""
+
+    def __init__(self, initial: np.ndarray) -> None:
+        self.value = np.asarray(initial, dtype=float).copy()
+        self._events: list[tuple[int, int, np.ndarray]] = []
+        self._arrivals = 0
+        self._lock = threading.Lock()
+
+    def add(self, stamp_ns: int, value: np.ndarray) -> None:
+        with self._lock:
+            self._arrivals += 1
+            bisect.insort(self._events, (int(stamp_ns), self._arrivals, np.asarray(value, dtype=float).copy()))
+
+    def set_now(self, value: np.ndarray) -> None:
+        """Replace the current value at once (the q_d parameter)."""
+        self.value = np.asarray(value, dtype=float).copy()
+
+    def at(self, stamp_ns: int) -> np.ndarray:
+        """The value in force at ``stamp_ns`` (stamps must not go back)."""
+        if self._events and self._events[0][0] <= stamp_ns:
+            with self._lock:
+                while self._events and self._events[0][0] <= stamp_ns:
+                    self.value = self._events.pop(0)[2]
+        return self.value
+
+    def __len__(self) -> int:
+        return len(self._events)

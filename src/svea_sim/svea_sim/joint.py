@@ -1,0 +1,75 @@
+"""The simulated FJR plant (3)-(5) behind the cycle's joint interface.
+
+``read()`` gives the state of cycle k as the joint's sensors would (encoder and
+torque-sensor resolution; velocities exact), ``write(tau_m)`` holds tau_m
+(clamped to the motor limit) over one period, integrates it with RK4 sub-steps
+and moves to k + 1.  Used by the offline simulator and the plant node alike.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from svea_control.core.scenario import cycle_stamp_ns
+from svea_control.core.signals import quantize
+from svea_control.runtime.joint import JointReading
+
+from .plant import QDOT, THETA, THETADOT, FJRPlant
+
+TauExtFn = Callable[[int], np.ndarray]
+
+
+class SimulatedJoint:
+    """:class:`~svea_control.runtime.joint.JointInterface` of a simulated plant.
+
+    :param tau_ext: external torque in force at a stamp [ns] (None: none);
+    :param substeps: RK4 steps per period (None: from the plant's fastest time scale);
+    :param duration_ns: :attr:`finished` once the plant time reaches it (0: never).
+    """
+
+    def __init__(self, plant: FJRPlant, rate_hz: float, q0: np.ndarray, *, substeps: int | None = None,
+                 encoder_resolution: float = 0.0, tau_j_resolution: float = 0.0,
+                 tau_ext: TauExtFn | None = None, duration_ns: int = 0) -> None:
+        self.plant = plant
+        self.n = plant.n
+        self.rate_hz = float(rate_hz)
+        self.T = 1.0 / self.rate_hz
+        self.substeps = int(substeps) if substeps else plant.substeps_for(self.T)
+        if self.substeps < 1:
+            raise ValueError(f"substeps must be >= 1, got {self.substeps}")
+        self.enc_res, self.tj_res = float(encoder_resolution), float(tau_j_resolution)
+        zero = np.zeros(self.n)
+        self.tau_ext_fn: TauExtFn = tau_ext if tau_ext is not None else (lambda ns: zero)
+        self.duration_ns = int(duration_ns)
+        self.x = plant.rest_state(q0)
+        self.k = 0
+        self.tau_m = zero.copy()       # applied over the period that ended at cycle k
+        self.tau_ext = zero            # in force over the last written period
+        self.x_prev = self.x           # the state before the last write
+        self.finished = False
+
+    def stamp(self, k: int | None = None) -> int:
+        return cycle_stamp_ns(self.k if k is None else k, self.rate_hz)
+
+    def read(self) -> JointReading:
+        x = self.x
+        tj = self.plant.tau_j(x)
+        return JointReading(self.k, self.stamp(), quantize(x[0], self.enc_res).copy(), x[QDOT].copy(),
+                            quantize(tj, self.tj_res), quantize(x[THETA], self.enc_res).copy(), x[THETADOT].copy(),
+                            self.tau_m.copy())
+
+    def write(self, tau_m: np.ndarray) -> None:
+        lim = self.plant.actuator.tau_m_max
+        self.tau_m = np.minimum(np.maximum(tau_m, -lim), lim)
+        self.tau_ext = self.tau_ext_fn(self.stamp())
+        h = self.T / self.substeps
+        x = self.x_prev = self.x
+        rk4, tau, ext = self.plant.rk4, self.tau_m, self.tau_ext
+        for _ in range(self.substeps):
+            x = rk4(x, tau, ext, h)
+        self.x = x
+        self.k += 1
+        if self.duration_ns and self.stamp() >= self.duration_ns:
+            self.finished = True

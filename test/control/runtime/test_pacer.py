@@ -1,0 +1,54 @@
+"""The cycle pacer: bounded spin, GC policy, lateness accounting.  Only what holds on
+a loaded machine is asserted (a sleep long enough that it must count)."""
+
+import gc
+import time
+
+import pytest
+
+from svea_control.runtime import STALL_S, Pacer
+
+
+def test_spin_is_bounded_to_a_fraction_of_the_period():
+    assert Pacer(3000.0, spin_us=1000.0).spin == pytest.approx(0.25 / 3000.0)
+    assert Pacer(100.0, spin_us=100.0).spin == pytest.approx(100e-6)
+
+
+@pytest.mark.parametrize("rate", [0.0, -1.0, float("nan"), float("inf")])
+def test_bad_rate_is_refused(rate):
+    with pytest.raises(ValueError, match="rate_hz"):
+        Pacer(rate)
+
+
+def test_a_stall_is_counted_and_the_deadlines_reanchored():
+    p = Pacer(1000.0)
+    p.start()
+    try:
+        for _ in range(5):
+            p.wait()
+        t0 = time.monotonic()
+        time.sleep(0.03)          # 30 periods lost
+        err = p.wait()
+        assert err > STALL_S
+        c = p.stats()
+        assert c["late"] >= 1 and c["stalls_over_5ms"] >= 1 and c["cycles"] == 6
+        # missed ticks are skipped: the next deadline is one period after now, not 30 in the past
+        assert p.t_next >= t0 + 0.03
+        assert c["jitter_max_us"] > STALL_S * 1e6
+    finally:
+        p.stop()
+
+
+def test_gc_runs_only_from_slack_while_the_cycle_runs():
+    was = gc.isenabled()
+    p = Pacer(1000.0, gc_every=1)
+    p.start()
+    try:
+        assert not gc.isenabled()
+        p.wait()
+        p.slack()
+        assert p.counts["gc_runs"] <= 1
+    finally:
+        p.stop()
+        gc.unfreeze()
+    assert gc.isenabled() == was
