@@ -61,18 +61,16 @@ $(VENV)/.pkgs-stamp: $(VENV)/.deps-stamp $(SRC_FILES)
 test: bootstrap
 	$(VPY) -m pytest -q test
 
-# The main job: the ROS graph (plant, torque_controller, impedance_controller as
-# separate processes, realtime, the recorder writing run.mcap) plays the main
-# scenario, svea-analyze reports on the recording (verdict, energy, plots), then
-# the offline simulator runs the SvEA/SEA comparison of Sec. V-B. 500 Hz by
-# default: across processes on a 2-core VM most commands miss a 1 ms period
-# (README, "How fast the loop closes"). --no-record: the bring-up's own observer
-# does not subscribe the cyclic topics as well (the recording has them); with it,
-# a fifth process reading every cycle, 64 % of the commands came late at 500 Hz,
-# 33 % without it in the next run. E.g. make demo DEMO_RATE=3000 DEMO_CONTROLLER=sim_svea_tc_df
-# DEMO_ARGS="--direct --rt-priority 80", or DEMO_ARGS="--mode lockstep".
-DEMO_RATE       ?= 500
-DEMO_CONTROLLER ?= sim_svea_tc_df_500hz
+# The main job: the ROS graph plays the main scenario at the paper's 3 kHz in the
+# composed deployment (control_node: the plant and both controllers in one
+# process, one cycle; the recorder writing run.mcap beside it), svea-analyze
+# reports on the recording (verdict, energy, plots), then the offline simulator
+# runs the SvEA/SEA comparison of Sec. V-B.  --no-record: the bring-up's own
+# observer does not subscribe the cyclic topics as well (the recording has them).
+# E.g. make demo DEMO_ARGS="--rt-priority 80", DEMO_ARGS="--mode lockstep", or
+# DEMO_RATE=500 DEMO_CONTROLLER=sim_svea_tc_df_500hz DEMO_ARGS="--deployment separate".
+DEMO_RATE       ?= 3000
+DEMO_CONTROLLER ?= sim_svea_tc_df
 DEMO_ARGS       ?=
 demo: bootstrap
 	$(VENV)/bin/svea-bringup --rate $(DEMO_RATE) --controller $(DEMO_CONTROLLER) --out runs/demo/graph \

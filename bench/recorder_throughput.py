@@ -30,7 +30,7 @@ HERE = Path(__file__).resolve().parent
 
 
 def record(seconds: float, out: Path) -> dict:
-    s = run(RunConfig(mode="realtime", rate_hz=3000.0, duration=seconds, out=out, composed=True, direct=True,
+    s = run(RunConfig(mode="realtime", rate_hz=3000.0, duration=seconds, out=out, deployment="composed",
                       record=False, timeout=seconds * 3 + 120), log=lambda *_: None)
     f = out / MCAP_NAME
     nodes = s["nodes"]

@@ -48,6 +48,7 @@ setup(
             "scenario_driver = svea_control.tools.scenario_driver:main",
             "recorder = svea_control.nodes.recorder:main",
             "hardware = svea_control.nodes.hardware:main",
+            "control_node = svea_control.nodes.control_node:main",
             "svea-mcap = svea_control.cli.mcap_tool:main",
         ],
     },

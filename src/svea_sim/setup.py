@@ -23,7 +23,10 @@ setup(
             "svea-analyze = svea_sim.analysis.cli:main",
             "hardware_sim = svea_sim.nodes.hardware_sim:main",
             "plant = svea_sim.nodes.plant:main",
-            "svea_stack = svea_sim.nodes.composed:main",
+        ],
+        # the simulated plant as a joint of svea_control's control_node (joint: sim)
+        "svea_control.joints": [
+            "sim = svea_sim.nodes.plant:PlantNode",
         ],
     },
 )

@@ -247,7 +247,7 @@ def test_main_scenario_through_the_hardware_graph_matches_the_plant_node(domain,
     for name, hw in (("hardware", True), ("plant", False)):
         out = tmp_path / name
         s = bringup.run(RunConfig(mode="realtime", rate_hz=RATE, system=system, controller=ctl, out=out,
-                                  hardware=hw, timeout=120.0,
+                                  hardware=hw, timeout=120.0, deployment="separate",
                                   # the watchdog as in the graphs above (400 ms): under CI load a
                                   # controller process has been seen to stall for 330 ms
                                   extra={"torque_controller": {"tau_d_max_age": 5},

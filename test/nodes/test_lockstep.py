@@ -1,8 +1,9 @@
 """The scenario through the ROS graph in lockstep reproduces the offline simulator.
 
-``svea_sim.bringup.run`` starts the plant, torque and impedance nodes as separate
-processes in lockstep mode (the plant and the impedance node read the scenario
-file), records the cyclic topics and stops everything with SIGINT. The same
+``svea_sim.bringup.run`` starts the plant, torque and impedance nodes -- as separate
+processes, or composed in ``control_node`` where the plant's cycle thread runs the
+controllers' stages -- in lockstep mode (the plant and the impedance node read the
+scenario file), records the cyclic topics and stops everything with SIGINT. The same
 configuration through ``svea_sim.runner`` (the same core code) must give the same
 trajectory: max |q_ros - q_sim| < 1e-9 rad.
 """
@@ -54,10 +55,12 @@ def raw_coverage(monkeypatch):
     return seen
 
 
-def run_both(tmp_path: Path, scenario: Path, system: str, controller: str, duration: float | None):
+def run_both(tmp_path: Path, scenario: Path, system: str, controller: str, duration: float | None,
+             deployment: str = "separate"):
     out = tmp_path / "run"
     summary = bringup.run(RunConfig(mode="lockstep", rate_hz=3000.0, system=system, controller=controller,
-                                    scenario=str(scenario), duration=duration, out=out, timeout=120.0),
+                                    scenario=str(scenario), duration=duration, out=out, timeout=120.0,
+                                    deployment=deployment),
                           log=lambda *_: None)
     setup = load_setup(system, controller, str(scenario))
     scen = setup.scenario if duration is None else setup.scenario.with_duration(duration)
@@ -66,12 +69,13 @@ def run_both(tmp_path: Path, scenario: Path, system: str, controller: str, durat
     return summary, sim, rec, out
 
 
-def check_reproduces(summary, sim, rec, raw_coverage, out: Path, cycles: int) -> None:
+def check_reproduces(summary, sim, rec, raw_coverage, out: Path, cycles: int,
+                     processes=("plant", "torque_controller", "impedance_controller", "recorder")) -> None:
     logs = "\n".join(f"--- {p.name}\n{p.read_text()[-2000:]}" for p in sorted(out.glob("*.log")))
     assert summary["completed"], logs
     assert summary["clean_shutdown"], (summary["exit_codes"], logs)
     assert all(c == 0 for c in summary["exit_codes"].values()), summary["exit_codes"]
-    assert set(summary["exit_codes"]) == {"plant", "torque_controller", "impedance_controller", "recorder"}
+    assert set(summary["exit_codes"]) == set(processes)
     assert summary["recorded_cycles"] == cycles
     # every cycle arrived (the npz has gaps forward-filled, so coverage is checked on the raw record)
     assert raw_coverage["cycles"] == cycles
@@ -99,6 +103,12 @@ def check_reproduces(summary, sim, rec, raw_coverage, out: Path, cycles: int) ->
 def test_lockstep_svea_tc_df_reproduces_the_offline_simulator(domain, tmp_path, scenario_file, raw_coverage):
     summary, sim, rec, out = run_both(tmp_path, scenario_file, "table2_svea", "sim_svea_tc_df", None)
     check_reproduces(summary, sim, rec, raw_coverage, out, cycles=3600)
+
+
+def test_lockstep_composed_reproduces_the_offline_simulator(domain, tmp_path, scenario_file, raw_coverage):
+    # one process, one cycle: the plant's cycle thread runs both controllers' stages
+    summary, sim, rec, out = run_both(tmp_path, scenario_file, "table2_svea", "sim_svea_tc_df", None, "composed")
+    check_reproduces(summary, sim, rec, raw_coverage, out, cycles=3600, processes=("stack", "recorder"))
 
 
 def test_lockstep_sea_tc_df_reproduces_the_offline_simulator(domain, tmp_path, scenario_file, raw_coverage):

@@ -70,7 +70,7 @@ def lockstep_run(tmp_path: Path, scenario: Path, name: str, controller: str = "s
                  extra: dict | None = None):
     out = tmp_path / name
     s = bringup.run(RunConfig(mode="lockstep", rate_hz=3000.0, controller=controller, scenario=str(scenario),
-                              out=out, composed=True, direct=True, timeout=120.0, extra=extra or {}),
+                              out=out, deployment="composed", timeout=120.0, extra=extra or {}),
                     log=lambda *_: None)
     assert s["completed"] and s["clean_shutdown"], (s["exit_codes"], logs(out))
     return s, out / bringup.MCAP_NAME
@@ -141,7 +141,7 @@ def test_no_message_dropped_at_3khz(domain, tmp_path):
     """Realtime, 3 kHz, the stack composed (its fastest deployment) and the recorder in
     its own process: the file holds every state, tau_d and command the nodes published."""
     out = tmp_path / "rt3k"
-    s = bringup.run(RunConfig(mode="realtime", rate_hz=3000.0, duration=4.0, out=out, composed=True, direct=True,
+    s = bringup.run(RunConfig(mode="realtime", rate_hz=3000.0, duration=4.0, out=out, deployment="composed",
                               record=False, timeout=90.0), log=lambda *_: None)
     assert s["completed"] and s["clean_shutdown"], (s["exit_codes"], logs(out))
     f = out / bringup.MCAP_NAME
@@ -162,6 +162,7 @@ def test_no_message_dropped_at_3khz(domain, tmp_path):
 def _separate_stack(procs, tmp_path: Path, recorder: dict) -> Path:
     cf = controller_at_rate(tmp_path, 500.0)
     cfg = RunConfig(mode="realtime", rate_hz=500.0, controller=str(cf), record=False, scenario_driver=False,
+                    deployment="separate",
                     # a 0.5 s watchdog: only a real stall trips it on this shared 2-core machine
                     extra={"impedance_controller": {"q_d": [-0.2]}, "recorder": recorder,
                            "plant": {"watchdog_cycles": 250}})

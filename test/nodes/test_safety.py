@@ -46,6 +46,7 @@ class Stack:
         extra = {"impedance_controller": {"q_d": [-0.2]},            # hold away from the end stop ...
                  "plant": {"watchdog_cycles": WATCHDOG_CYCLES, **(plant_extra or {})}}
         cfg = RunConfig(mode=mode, rate_hz=RATE, controller=str(controller_at_rate(tmp_path, RATE)), extra=extra, mcap=False,
+                        deployment="separate",
                         scenario_driver=False)
         self.params = write_params(tmp_path / "params.yaml", node_parameters(cfg))
         # the plant holds its first state until joint_states has 3 readers: both controllers and us

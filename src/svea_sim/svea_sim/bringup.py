@@ -3,11 +3,12 @@ scenario, stop everything cleanly and summarise the run.
 
     svea-bringup --out runs/demo                    # realtime, separate processes
     svea-bringup --mode lockstep --out runs/lock    # deterministic
-    svea-bringup --composed ...                     # the three nodes in one process
+    svea-bringup --deployment separate ...          # three processes over DDS
 
-The plant, torque and impedance nodes are started from a generated
-``--params-file`` (the configs of ``config/`` plus overrides), each in its own
-process (or together in one with ``--composed``), on loopback only
+Deployments: ``composed`` (default) runs the joint and both controllers in one
+process, ``control_node``, chained in one cycle; ``separate`` the plant (or
+hardware), torque and impedance nodes in three processes.  They are started from a
+generated ``--params-file`` (the configs of ``config/`` plus overrides), on loopback only
 (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) in the caller's ``ROS_DOMAIN_ID``.
 In lockstep mode the plant and the impedance node read the scenario file
 themselves (deterministic); in realtime mode the scenario driver plays it.  An
@@ -49,6 +50,7 @@ NODE_MODULES = {
     "recorder": "svea_control.nodes.recorder",
     "hardware": "svea_sim.nodes.hardware_sim",   # the hardware node on a virtual joint (CAN HAL path)
 }
+DEPLOYMENTS = ("composed", "separate")
 MCAP_NAME = "run.mcap"
 LINK_GRACE_S = 0.5
 """Observer: seconds between its tau_d / motor_states readers matching and subscribing
@@ -65,8 +67,7 @@ class RunConfig:
     controller: str = "sim_svea_tc_df"
     scenario: str = "main"
     duration: float | None = None
-    composed: bool = False
-    direct: bool = False
+    deployment: str = "composed"
     executor: str = "events"
     out: Path = Path("runs/bringup")
     params_files: list[str] = field(default_factory=list)
@@ -110,17 +111,19 @@ def node_parameters(cfg: RunConfig) -> dict[str, dict[str, Any]]:
                                     f"{cfg.rate_hz:g} Hz: give a controller file for that rate")
     torque = dict(common, tau_d_max_age=0 if lock else 5)
     imp = dict(common, q_d=scen.q0.tolist(), scenario_file=scnp if lock else "")
-    if cfg.direct:
-        if not cfg.composed:
-            raise ConfigError("--direct", "the in-process data path needs the nodes composed (--composed)")
-        for d in (plant, torque, imp):
-            d["trigger"] = "direct"
+    if cfg.deployment not in DEPLOYMENTS:
+        raise ConfigError("--deployment", f"expected one of {', '.join(DEPLOYMENTS)}, got {cfg.deployment!r}")
+    composed = cfg.deployment == "composed"
+    if composed:
+        # the controllers run in the joint's cycle: they read no joint_states
         plant["min_subscribers"] = int(cfg.record) + int(cfg.mcap) + driver
     ns = cfg.namespace.rstrip("/")
     out = {f"{ns}/plant": plant, f"{ns}/torque_controller": torque, f"{ns}/impedance_controller": imp}
+    if composed:
+        out[f"{ns}/control_node"] = {"joint": "can" if cfg.hardware else "sim", "executor": cfg.executor}
     if cfg.hardware:
-        if lock or cfg.composed:
-            raise ConfigError("--hardware", "the CAN path runs in realtime, as separate processes")
+        if lock:
+            raise ConfigError("--hardware", "the CAN path runs in realtime")
         out.pop(f"{ns}/plant")
         out[f"{ns}/hardware"] = {k: plant[k] for k in ("system_file", "executor", "rate_hz", "min_subscribers")
                                  if k in plant} | {"profile_file": cfg.can_profile,
@@ -165,7 +168,8 @@ def start_children(cfg: RunConfig, params_file: Path, env: dict[str, str]) -> li
     extra: list[str] = []
     for f in cfg.params_files:
         extra += ["--params-file", str(f)]
-    groups = ([("stack", "svea_sim.nodes.composed")] if cfg.composed else
+    groups = ([("stack", "svea_sim.nodes.hardware_sim" if cfg.hardware else "svea_control.nodes.control_node")]
+              if cfg.deployment == "composed" else
               [(n, NODE_MODULES[n]) for n in ("torque_controller", "impedance_controller",
                                                 "hardware" if cfg.hardware else "plant")])
     if cfg.mcap:
@@ -174,7 +178,8 @@ def start_children(cfg: RunConfig, params_file: Path, env: dict[str, str]) -> li
     for name, module in groups:
         log = cfg.out / f"{name}.log"
         fh = open(log, "w")
-        cmd = [sys.executable, "-m", module, "--ros-args", "--params-file", str(params_file), *extra]
+        flags = ["--composed"] if module == NODE_MODULES["hardware"] and cfg.deployment == "composed" else []
+        cmd = [sys.executable, "-m", module, *flags, "--ros-args", "--params-file", str(params_file), *extra]
         children.append(Child(name, subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env), log))
     return children
 
@@ -399,7 +404,7 @@ def run(cfg: RunConfig, log=print) -> dict[str, Any]:
     summaries = node_summaries(children)
     res = to_result(observer.rec, cfg.rate_hz, scen, system.actuator.tau_m_max)
     summary: dict[str, Any] = {
-        "mode": cfg.mode, "rate_hz": cfg.rate_hz, "composed": cfg.composed, "direct": cfg.direct,
+        "mode": cfg.mode, "rate_hz": cfg.rate_hz, "deployment": cfg.deployment, "hardware": cfg.hardware,
         "executor": cfg.executor,
         "configs": {"system": cfg.system, "controller": cfg.controller, "scenario": cfg.scenario},
         "completed": ok_end, "wall_time_s": wall, "exit_codes": codes,
@@ -424,7 +429,7 @@ def run(cfg: RunConfig, log=print) -> dict[str, Any]:
                             tau_j=res.tau_j, tau_d=res.tau_d, tau_m=res.tau_m, q_d=res.q_d)
         from .plots import plot_scenario
         plot_scenario(res, cfg.out / "scenario.png", f"ROS graph, {cfg.mode} at {cfg.rate_hz:g} Hz "
-                      f"({'composed' if cfg.composed else 'separate processes'})")
+                      f"({cfg.deployment})")
     return summary
 
 
@@ -478,15 +483,22 @@ def _clean(obj: Any) -> Any:
 def format_summary(s: dict[str, Any]) -> str:
     """Human-readable lines of a run summary."""
     p = s.get("nodes", {}).get("/svea/plant") or s.get("nodes", {}).get("/svea/hardware", {})
-    dep = ("composed, direct calls" if s.get("direct") else "composed, one executor") if s["composed"] else \
-        "separate processes"
+    dep = {"composed": "composed (one process, one cycle)", "separate": "separate processes"}.get(
+        s.get("deployment", ""), str(s.get("deployment")))
     lines = [f"run: {s['mode']} at {s['rate_hz']:g} Hz, {dep}, "
              f"{'completed' if s['completed'] else 'NOT completed'} in {s['wall_time_s']:.1f} s wall"]
     if p:
-        lines.append(f"loop: {p.get('cycles', 0)} cycles, state->command latency p50 {p.get('latency_p50_us', 0):.0f} us,"
-                     f" p99 {p.get('latency_p99_us', 0):.0f} us, max {p.get('latency_max_us', 0):.0f} us; "
-                     f"late {100 * p.get('late_fraction', 0):.2f} %, missing {100 * p.get('missing_fraction', 0):.2f} %,"
-                     f" watchdog trips {p.get('watchdog_trips', 0)}")
+        def us(key: str) -> str:
+            v = p.get(key)
+            return "n/a" if v is None else f"{v:.0f} us"
+
+        def pct(key: str) -> str:
+            v = p.get(key)
+            return "n/a" if v is None else f"{100 * v:.2f} %"
+        lines.append(f"loop: {p.get('cycles', 0)} cycles, state->command latency p50 {us('latency_p50_us')},"
+                     f" p99 {us('latency_p99_us')}, max {us('latency_max_us')}; late {pct('late_fraction')}, "
+                     f"missing {pct('missing_fraction')}, stalls over 5 ms {p.get('stalls_over_5ms', 'n/a')}, "
+                     f"watchdog trips {p.get('watchdog_trips', 0)}")
     if "hardware_enable" in s:
         he = s["hardware_enable"]
         lines.append(f"hardware: {'enabled' if he['success'] else 'NOT enabled'}: {he['message']}")
@@ -510,8 +522,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--controller", default="sim_svea_tc_df")
     p.add_argument("--scenario", default="main")
     p.add_argument("--duration", type=float, default=None)
-    p.add_argument("--composed", action="store_true", help="run the three nodes in one process, one executor")
-    p.add_argument("--direct", action="store_true", help="with --composed: in-process cycle calls instead of DDS")
+    p.add_argument("--deployment", choices=DEPLOYMENTS, default="composed",
+                   help="composed: the joint and both controllers in one process, one cycle (control_node); "
+                        "separate: three processes over DDS (default: %(default)s)")
     p.add_argument("--executor", choices=("events", "single"), default="events")
     p.add_argument("--params-file", action="append", default=[], help="extra ROS params file (repeatable)")
     p.add_argument("--out", default="runs/bringup")
@@ -524,7 +537,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--can-profile", default="dlr_bench", help="with --hardware: the CAN profile")
     a = p.parse_args(argv)
     cfg = RunConfig(mode=a.mode, rate_hz=a.rate, system=a.system, controller=a.controller, scenario=a.scenario,
-                    duration=a.duration, composed=a.composed or a.direct, direct=a.direct, executor=a.executor, out=Path(a.out),
+                    duration=a.duration, deployment=a.deployment, executor=a.executor, out=Path(a.out),
                     params_files=a.params_file, record=not a.no_record, mcap=not a.no_mcap, hardware=a.hardware,
                     can_profile=a.can_profile, rt_priority=a.rt_priority,
                     cpu_affinity=a.cpu)

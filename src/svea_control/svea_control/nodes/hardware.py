@@ -47,7 +47,8 @@ from svea_msgs_py.convert import JointStateWriter, MessageError, TorqueCommand
 from ..core.config import load_system, resolve_config
 from ..hal.joint_bus import Handshake, JointBus, JointSample
 from ..hal.profile import load_profile
-from ..rt import RealtimeError, apply_realtime
+from ..rt import RealtimeError
+from ..runtime import ControllerChain, JointReading, Pacer
 from .command_gate import CommandGate
 from .common import declare, diagnostics_msg, main_for, print_summary, status
 
@@ -148,6 +149,9 @@ class HardwareNode(Node):
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._cycling = threading.Event()   # set once the cyclic exchange runs (after min_subscribers)
+        self.chain: ControllerChain | None = None   # set by attach(): the controllers run in this cycle
+        self._direct: tuple[Any, Any] | None = None
+        self.pacer = Pacer(self.rate_hz)
         self._thread = threading.Thread(target=self._loop, name="hardware-cycle", daemon=True)
         self._thread.start()
         self.get_logger().info(f"hardware ready: {self.profile.name} on {self.bus.channel_info} at "
@@ -213,33 +217,54 @@ class HardwareNode(Node):
             self._hs_result = (what, ok, hs.error or f"{what}d")
 
     # -- the cycle ------------------------------------------------------------------------------
-    def _wait_until(self, t: float) -> None:
-        rem = t - time.monotonic()
-        if rem > 0:
-            time.sleep(rem)
+    # -- composed with the controllers (control_node) ------------------------------------------
+    def attach(self, impedance: Any, torque: Any) -> None:
+        """Run the controller nodes' stages in this node's cycle: each complete state is
+        answered in-process (:class:`~svea_control.runtime.ControllerChain`) and the
+        command sent at once, instead of waiting for ``motor_torque_cmd``."""
+        self._direct = (impedance, torque)
+        self.chain = ControllerChain(impedance.stage, impedance.signal, torque.stage, torque.signal,
+                                     impedance.schedule.at, 1)
+
+    def start_direct(self) -> None:
+        """The cycle thread runs from construction on; with :meth:`attach` it answers itself."""
+
+    def _answer_in_process(self, r: JointReading) -> Any:
+        """The chain's answer to ``r``, sent to the joint at once (before anything is published)."""
+        o = self.chain.update(r)
+        with self._tx:
+            tau = self._command_value(float(o.tau_m[0]))
+            if self.jb.send_command(tau, 0.25 * self.T):
+                self._sent_for, self._applied = r.stamp_ns, tau
+                self.counts["sent_on_answer"] += 1
+        self.gate.admit(TorqueCommand(r.stamp_ns, o.tau_m), time.monotonic())
+        return o
 
     def _loop(self) -> None:
+        pacer = self.pacer
         try:
-            if self.rt_priority > 0 or self.cpu_affinity:
-                try:
-                    self.get_logger().info(f"cycle thread: {apply_realtime(self.rt_priority, self.cpu_affinity)}")
-                except RealtimeError as exc:
-                    self.get_logger().error(f"cycle thread keeps default scheduling: {exc}")
+            try:
+                applied = pacer.start(self.rt_priority, self.cpu_affinity)
+                if self.rt_priority > 0 or self.cpu_affinity:
+                    self.get_logger().info(f"cycle thread: {applied}")
+            except RealtimeError as exc:
+                self.get_logger().error(f"cycle thread keeps default scheduling: {exc}")
+                pacer.start()
             while self.pub_link.get_subscription_count() < self.min_subscribers and not self._stop.is_set():
                 time.sleep(0.01)
             self._cycling.set()
-            t_next = time.monotonic()
+            pacer.t_next = time.monotonic()
             while not self._stop.is_set():
-                t_next += self.T
-                self._wait_until(t_next)
-                if time.monotonic() - t_next > self.T:
+                if pacer.wait() > self.T:
                     self.gate.counts["overruns"] += 1
-                    t_next = time.monotonic()
-                self._cycle(t_next)
+                self._cycle(pacer.t_next)
+                pacer.slack()
         except Exception as exc:  # noqa: BLE001 - the context goes away under us at shutdown
             if not self._stop.is_set():
                 self.get_logger().error(f"hardware cycle stopped: {exc!r}")
                 raise
+        finally:
+            pacer.stop()
 
     def _cycle(self, t_tick: float) -> None:
         g = self.gate
@@ -288,11 +313,20 @@ class HardwareNode(Node):
         if reason:
             g.k += 1
             return
+        out, t0 = None, time.perf_counter_ns()
+        if self.chain is not None:   # composed: answer first, publish after
+            out = self._answer_in_process(JointReading(g.k, ns, np.array([v["q"]]), np.array([qdot]),
+                                                       np.array([tau_j]), np.array([v["theta"]]),
+                                                       np.array([thetadot]), np.array([tau_prev])))
         self.pub_motor.publish(self._w_motor.fill(ns, np.array([v["theta"]]), np.array([thetadot]),
                                                   np.array([tau_prev])))
         self.pub_link.publish(self._w_link.fill(ns, np.array([v["q"]]), np.array([qdot]), np.array([tau_j])))
         self.counts["published"] += 1
         g.k += 1
+        if out is not None:
+            imp, tq = self._direct
+            imp.publish_output(ns, out.q_d, out.tau_d, out.tau_d_dot, t0)
+            tq.publish_command(ns, out.tau_m, t0)
 
     def _implausible(self, s: JointSample) -> str:
         for k, x in s.values.items():
@@ -354,8 +388,14 @@ class HardwareNode(Node):
                 "enabled": self.enabled, "fault": self.fault, "bus_state": self.jb.bus_state,
                 "safe_torque_off": self.gate.sto or not self.enabled,
                 **self.gate.latency.percentiles_named("latency"), **self.gate.timing_counts(), **self.counts,
+                **self._pacer_stats(),
                 **{f"can_{k}": v for k, v in self.jb.counts.as_dict().items()}}
         return status(self, level, msg, vals)
+
+    def _pacer_stats(self) -> dict[str, Any]:
+        st = self.pacer.stats()
+        return {k: st[k] for k in ("stalls_over_5ms", "jitter_p50_us", "jitter_p99_us", "jitter_p999_us",
+                                   "jitter_max_us")}
 
     def _publish_diagnostics(self) -> None:
         self.pub_diag.publish(diagnostics_msg(self, [self.diagnostics()]))
@@ -373,7 +413,8 @@ class HardwareNode(Node):
             pass
         print_summary(self, {"t": self.gate.stamp() * 1e-9, "fault": self.fault,
                              **self.gate.latency.percentiles_named("latency"), **self.gate.timing_counts(),
-                             **self.counts, **{f"can_{k}": v for k, v in self.jb.counts.as_dict().items()}})
+                             **self.counts, **self._pacer_stats(),
+                             **{f"can_{k}": v for k, v in self.jb.counts.as_dict().items()}})
         self.bus.shutdown()
 
 

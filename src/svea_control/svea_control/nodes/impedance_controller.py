@@ -12,7 +12,6 @@ applies at the next cycle (the law is static, so there is nothing to jump).
 
 from __future__ import annotations
 
-import bisect
 import math
 import time
 from typing import Any, Sequence
@@ -24,11 +23,12 @@ from sensor_msgs.msg import JointState
 from svea_msgs_py import qos, topics
 from svea_msgs_py.convert import DesiredTorque, JointStateWriter, LinkState, MessageError, TimedSetpoint
 
-from ..core import ConfigError, ImpedanceController, ImpedanceGains, SignalChain, make_gravity
+from ..core import ConfigError, ImpedanceController, ImpedanceGains, make_gravity
 from ..core.config import TORQUE_PARAM_KEYS, resolve_config, torque_from_params, torque_to_params
 from ..core.guard import check_gains
 from ..core.params import SignalChainParams
 from ..core.scenario import load_scenario
+from ..runtime import ImpedanceStage, SetpointSchedule, SignalFrontEnd, Tuning
 from .common import accept, declare, main_for, reject
 from .controller_base import ControllerNode
 from .gains_sync import PeerGains
@@ -65,18 +65,19 @@ class ImpedanceControllerNode(ControllerNode):
         v = self._values()
         self.impedance_law = ImpedanceController(ImpedanceGains.create(v["stiffness"], v["damping"], n=n),
                                                  make_gravity(self.system.gravity))
+        self.stage = ImpedanceStage(self.impedance_law)
+        self.requested_gains = self.impedance_law.gains   # the newest accepted (the cycle applies it)
         self.signal = self._signal(v)
-        self.chain = SignalChain(self.signal, n)
-        self.q_d = np.asarray(v["q_d"], dtype=float)
+        self.front = SignalFrontEnd(self.signal, n)
+        self.schedule = SetpointSchedule(np.asarray(v["q_d"], dtype=float))
         self.names = list(v["joint_names"])
         self._writer = JointStateWriter(self.names)
-        self._setpoints: list[tuple[int, int, np.ndarray]] = []  # (stamp, arrival order, value)
-        self._arrivals = 0
+        self._zero = np.zeros(n)
         self.counts.update({"tau_d": 0, "rejected_q_d": 0, "setpoints": 0})
         scen_file = self.get_parameter("scenario_file").value
         if scen_file:
             scen = load_scenario(resolve_config(scen_file, "scenarios"), n)
-            self.q_d = scen.q0.copy()  # before its first step the scenario holds q_d = q0
+            self.schedule.set_now(scen.q0)  # before its first step the scenario holds q_d = q0
             for ns, val in scen.q_d_events():
                 self._add_setpoint(ns, val)
         peer_fqn = topics.fqn(v["peer"], self.get_namespace())
@@ -86,8 +87,6 @@ class ImpedanceControllerNode(ControllerNode):
                                    v["allow_unsafe_gains"])
         if not self.verdict.accepted:
             raise ConfigError("impedance", self.verdict.reason)
-        self._pending: tuple[ImpedanceGains | None, SignalChainParams | None] = (None, None)
-        self._primed = False
         self._last_stamp = -1
         self._last_msg: JointState | None = None
 
@@ -133,9 +132,10 @@ class ImpedanceControllerNode(ControllerNode):
         if verdict.unsafe:
             self.get_logger().warning(verdict.reason)
         self.verdict = verdict
-        self._pending = (gains, signal)
+        self.requested_gains = gains
+        self.stage.tuning.offer(Tuning(gains, signal))   # applied at the cycle's next boundary
         if "q_d" in names:
-            self.q_d = q_d
+            self.schedule.set_now(q_d)
         return accept()
 
     def _on_peer_change(self, values: dict[str, Any]) -> None:
@@ -145,8 +145,7 @@ class ImpedanceControllerNode(ControllerNode):
             self.get_logger().error(f"peer gains unusable: {exc}")
             return
         self.torque_gains = tg
-        gains = self._pending[0] or self.impedance_law.gains
-        self.set_combined_verdict(check_gains(self.actuator, gains, tg,
+        self.set_combined_verdict(check_gains(self.actuator, self.requested_gains, tg,
                                               bool(self.get_parameter("allow_unsafe_gains").value)))
 
     # -- cycle -----------------------------------------------------------------------------------
@@ -160,74 +159,62 @@ class ImpedanceControllerNode(ControllerNode):
         self._add_setpoint(sp.stamp_ns, sp.value)
 
     def _add_setpoint(self, stamp_ns: int, value: np.ndarray) -> None:
-        self._arrivals += 1
-        bisect.insort(self._setpoints, (stamp_ns, self._arrivals, np.asarray(value, dtype=float)))
+        self.schedule.add(stamp_ns, value)
         self.counts["setpoints"] += 1
-
-    def _q_d_at(self, stamp_ns: int) -> np.ndarray:
-        while self._setpoints and self._setpoints[0][0] <= stamp_ns:
-            self.q_d = self._setpoints.pop(0)[2]
-        return self.q_d
 
     def _on_state(self, msg: JointState) -> None:
         st, restarted = self.admit_state(msg, self._last_stamp, self._last_msg, self.pub)
         if st is None:
             return
         if restarted:
-            self._primed = False
+            self.front.restart()
         self.cycle(st)
 
     def cycle(self, st: LinkState) -> DesiredTorque:
-        """One cycle of (6) for a validated, new link state: publish and return tau_d.
-
-        Called by the ``joint_states`` callback, or directly by a plant/hardware node
-        composed in the same process (``trigger: direct``)."""
-        self._last_stamp = st.stamp_ns
+        """One cycle of the impedance stage for a validated, new link state: publish and
+        return tau_d."""
         t0 = time.perf_counter_ns()
-        gains, signal = self._pending
-        if gains is not None:
-            self.impedance_law.set_gains(gains)
-        if signal is not None and signal != self.signal:
-            self.chain.set_params(signal)
-            self.signal = signal
-        self._pending = (None, None)
-        zero = np.zeros(self.n)
-        q_m, th_m, tj_m = self.chain.measure(st.q, zero, st.tau_j)
-        if not self._primed:
-            self.chain.reset(q_m, th_m, tj_m)
-            self._primed = True
-        est = self.chain.update(q_m, th_m, tj_m)
-        q_d = self._q_d_at(st.stamp_ns)
-        law = self.impedance_law
-        if self.enabled:
-            tau_d = law.tau_d(est.q, est.qdot, q_d)
-            tau_d_dot = law.tau_d_dot(est.q, est.qdot, est.qddot)
-        else:
-            tau_d, tau_d_dot = zero, zero
-        out = DesiredTorque(st.stamp_ns, tau_d, tau_d_dot, q_d)
-        self._last_msg = self._writer.fill(st.stamp_ns, q_d, tau_d_dot, tau_d)
+        s = self.stage.begin()
+        if s is not None:
+            self.front.set_params(s)
+            self.signal = s
+        if self.stage.restart_chain:
+            self.front.restart()
+        est = self.front.update(st.q, self._zero, st.tau_j)
+        q_d = self.schedule.at(st.stamp_ns)
+        tau_d, tau_d_dot = self.stage.update(est, q_d)
+        return self.publish_output(st.stamp_ns, q_d, tau_d, tau_d_dot, t0)
+
+    def publish_output(self, stamp_ns: int, q_d: np.ndarray, tau_d: np.ndarray, tau_d_dot: np.ndarray,
+                       t0_ns: int) -> DesiredTorque:
+        """Publish ``tau_d`` answering ``stamp_ns`` and account for it.  Called by the topic
+        path and by the joint host that runs this node's stage in its own cycle."""
+        self._last_stamp = stamp_ns
+        self._last_msg = self._writer.fill(stamp_ns, q_d, tau_d_dot, tau_d)
         self.pub.publish(self._last_msg)
         self.counts["tau_d"] += 1
         self.rate.tick()
-        self.compute_time.add((time.perf_counter_ns() - t0) * 1e-9)
-        return out
+        self.compute_time.add((time.perf_counter_ns() - t0_ns) * 1e-9)
+        return DesiredTorque(stamp_ns, tau_d, tau_d_dot, q_d)
 
     # -- services and diagnostics -----------------------------------------------------------------
     def on_enable(self) -> str:
+        self.stage.requests.enable(True)
         self.enabled = True
         return "enabled"
 
     def on_disable(self) -> str:
+        self.stage.requests.enable(False)
         self.enabled = False
         return "disabled: publishing tau_d = 0 (safe torque off)"
 
     def on_reset(self) -> str:
-        self._primed = False
+        self.stage.requests.reset()
         return "signal chain re-initialised (the impedance law has no integrator)"
 
     def diagnostic_values(self) -> dict[str, Any]:
         g = self.impedance_law.gains
-        return {"stiffness": g.K_p.tolist(), "damping": g.K_d.tolist(), "q_d": self.q_d.tolist()}
+        return {"stiffness": g.K_p.tolist(), "damping": g.K_d.tolist(), "q_d": self.schedule.value.tolist()}
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -25,11 +25,11 @@ from sensor_msgs.msg import JointState
 from svea_msgs_py import qos, topics
 from svea_msgs_py.convert import DesiredTorque, JointStateWriter, LinkState, MessageError, MotorState, TorqueCommand
 
-from ..core import ConfigError, ImpedanceGains, SignalChain, TorqueLoopInput, make_gravity, make_torque_controller
+from ..core import ConfigError, ImpedanceGains, make_gravity, make_torque_controller
 from ..core.config import torque_from_params, torque_to_params
 from ..core.guard import check_gains
 from ..core.params import SignalChainParams
-from ..core.signals import JointEstimate
+from ..runtime import SignalFrontEnd, TorqueStage, Tuning
 from ..timing import LatencyWindow
 from .common import accept, declare, main_for, reject
 from .controller_base import ControllerNode
@@ -91,11 +91,14 @@ class TorqueControllerNode(ControllerNode):
         vals = self._values()
         self.gains = torque_from_params(vals, self.actuator)
         self.signal = signal_from_params(vals)
-        self.chain = SignalChain(self.signal, n)
-        self.ctrl = make_torque_controller(self.actuator, self.gains, make_gravity(self.system.gravity))
+        self.front = SignalFrontEnd(self.signal, n)
+        self.stage = TorqueStage(make_torque_controller(self.actuator, self.gains, make_gravity(self.system.gravity)),
+                                 self.signal.dt, enabled=bool(vals["start_enabled"]))
+        self.ctrl = self.stage.ctrl
         self.needs_motor = self.gains.law in ("svea_tc_vs", "sea_tc_vs")
         self.names = list(vals["joint_names"])
         self._writer = JointStateWriter(self.names)
+        self._zero = np.zeros(n)
         self.period_ns = 1e9 / self.signal.rate_hz
 
         peer_fqn = topics.fqn(vals["peer"], self.get_namespace())
@@ -107,17 +110,15 @@ class TorqueControllerNode(ControllerNode):
         if not self.verdict.accepted:
             raise ConfigError("torque", self.verdict.reason)
 
-        self._pending_gains = None
-        self._pending_signal: SignalChainParams | None = None
         self.enabled = bool(vals["start_enabled"])
         self.state: LinkState | None = None
         self.motor: MotorState | None = None
         self.tau_d: DesiredTorque | None = None
         self._answered = -1
         self._last_cmd: JointState | None = None
-        self._primed = False
         self.counts.update({"commands": 0, "rejected_motor": 0, "rejected_tau_d": 0, "tau_d_too_old": 0,
                             "skipped_states": 0, "nonfinite_output": 0})
+        self.stage.counts = self.counts   # the stage counts non-finite outputs into the node's counters
         self.tau_d_max_age = int(vals["tau_d_max_age"])
         self.tau_d_limit = float(vals["tau_d_limit"])
         self.tau_d_age = LatencyWindow(5000)
@@ -157,7 +158,9 @@ class TorqueControllerNode(ControllerNode):
             return reject(verdict.reason)
         if verdict.unsafe:
             self.get_logger().warning(verdict.reason)
-        self._pending_gains, self._pending_signal, self.verdict = gains, signal, verdict
+        # handed to the cycle under a lock; applied at its next boundary (bumpless)
+        self.stage.tuning.offer(Tuning(gains, signal))
+        self.gains, self.verdict = gains, verdict
         return accept()
 
     def peer_impedance(self) -> ImpedanceGains:
@@ -171,18 +174,8 @@ class TorqueControllerNode(ControllerNode):
             self.get_logger().error(f"peer gains unusable: {exc}")
             return
         self.impedance = imp
-        self.set_combined_verdict(check_gains(self.actuator, imp, self._pending_gains or self.gains,
+        self.set_combined_verdict(check_gains(self.actuator, imp, self.gains,
                                               bool(self.get_parameter("allow_unsafe_gains").value)))
-
-    def _apply_pending(self, inp: TorqueLoopInput) -> None:
-        if self._pending_signal is not None and self._pending_signal != self.signal:
-            self.signal = self._pending_signal
-            self.chain.set_params(self.signal)
-        if self._pending_gains is not None:
-            self.ctrl.set_gains(self._pending_gains, inp)
-            self.gains = self._pending_gains
-        self._pending_gains = None
-        self._pending_signal = None
 
     # -- cycle ---------------------------------------------------------------------------------
     def _on_state(self, msg: JointState) -> None:
@@ -190,8 +183,9 @@ class TorqueControllerNode(ControllerNode):
         if st is None:
             return
         if restarted:
-            self._answered, self._primed, self.tau_d, self.motor = -1, False, None, None
-            self.ctrl.reset()
+            self._answered, self.tau_d, self.motor = -1, None, None
+            self.front.restart()
+            self.stage.requests.reset()
         if self.state is not None and self.state.stamp_ns != self._answered and st.stamp_ns > self.state.stamp_ns:
             self.counts["skipped_states"] += 1
         self.state = st
@@ -232,59 +226,48 @@ class TorqueControllerNode(ControllerNode):
         self.cycle(st, self.motor, td)
 
     def cycle(self, st: LinkState, motor: MotorState | None, td: DesiredTorque) -> TorqueCommand:
-        """One cycle of the torque law for validated inputs: publish and return the command.
-
-        Called when the topic inputs are complete, or directly by a plant/hardware
-        node composed in the same process (``trigger: direct``)."""
+        """One cycle of the torque stage for validated topic inputs: publish and return the command."""
         t0 = time.perf_counter_ns()
         self.motor = motor
-        tau_m = self._compute(st, td)
-        self._answered = st.stamp_ns
-        cmd = TorqueCommand(st.stamp_ns, tau_m)
-        self._last_cmd = self._writer.fill(st.stamp_ns, effort=tau_m)
+        s = self.stage.begin()
+        if s is not None:
+            self.front.set_params(s)
+            self.signal = s
+        theta = motor.theta if motor is not None else self._zero
+        est = self.front.update(st.q, theta, st.tau_j)
+        tau_m = self.stage.update(est, td.tau_d, td.tau_d_dot)
+        return self.publish_command(st.stamp_ns, tau_m, t0)
+
+    def publish_command(self, stamp_ns: int, tau_m: np.ndarray, t0_ns: int) -> TorqueCommand:
+        """Publish ``motor_torque_cmd`` answering ``stamp_ns`` and account for it (compute
+        time since ``t0_ns``).  Called by the topic path and by the joint host that runs
+        this node's stage in its own cycle."""
+        self._answered = stamp_ns
+        self._last_cmd = self._writer.fill(stamp_ns, effort=tau_m)
         self.pub_cmd.publish(self._last_cmd)
         self.counts["commands"] += 1
         self.rate.tick()
-        self.compute_time.add((time.perf_counter_ns() - t0) * 1e-9)
-        return cmd
-
-    def _compute(self, st: LinkState, td: DesiredTorque) -> np.ndarray:
-        """One cycle of the core law (the whole computation is in svea_control.core)."""
-        zero = np.zeros(self.n)
-        theta = self.motor.theta if self.motor is not None else zero
-        q_m, th_m, tj_m = self.chain.measure(st.q, theta, st.tau_j)
-        if not self._primed:
-            self.chain.reset(q_m, th_m, tj_m)
-            self._primed = True
-        est: JointEstimate = self.chain.update(q_m, th_m, tj_m)
-        inp = TorqueLoopInput(est, td.tau_d, td.tau_d_dot)
-        self._apply_pending(inp)
-        if not self.enabled:
-            return zero  # safe torque off: filters stay warm, the law does not run
-        tau_m = self.ctrl.step(inp, self.signal.dt)
-        if not np.all(np.isfinite(tau_m)):
-            self.counts["nonfinite_output"] += 1
-            self.ctrl.reset()
-            return zero
-        return tau_m
+        self.compute_time.add((time.perf_counter_ns() - t0_ns) * 1e-9)
+        return TorqueCommand(stamp_ns, tau_m)
 
     # -- services and diagnostics ---------------------------------------------------------------
     def on_enable(self) -> str:
-        if not self.enabled:
-            self.ctrl.reset()
+        self.stage.requests.enable(True)   # the cycle resets the integrators if it was disabled
         self.enabled = True
         return "enabled (integrators reset)"
 
     def on_disable(self) -> str:
+        self.stage.requests.enable(False)
         self.enabled = False
         return "disabled: commanding zero motor torque (safe torque off)"
 
     def on_reset(self) -> str:
-        self.ctrl.reset()
+        self.stage.requests.reset()
         return "integrators reset"
 
     def diagnostic_values(self) -> dict[str, Any]:
-        return {"law": self.gains.law}
+        g = self.stage.gains   # in force in the cycle (a change waits for its next boundary)
+        return {"law": g.law, "applied_L_p": g.L_p.tolist(), "applied_L_i": g.L_i.tolist()}
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import time
+
 import numpy as np
 
 from .chain import ChainOutput, ControllerChain
@@ -24,6 +26,8 @@ class CycleResult:
     reading: JointReading
     out: ChainOutput
     tau_m: np.ndarray
+    read_ns: int = 0       # perf_counter_ns when the reading was in
+    command_ns: int = 0    # ... when the command was ready, before it was written
 
 
 class ControlCycle:
@@ -48,6 +52,7 @@ class ControlCycle:
     def step(self) -> CycleResult | None:
         """One period; None when the joint sent no state (nothing is written)."""
         r = self.joint.read()
+        t_read = time.perf_counter_ns()
         self.counts["cycles"] += 1
         if r is None:
             self.counts["no_state"] += 1
@@ -58,5 +63,6 @@ class ControlCycle:
             tau, self._held = self._held, cmd
         else:
             tau = cmd
+        t_cmd = time.perf_counter_ns()
         self.joint.write(tau)
-        return CycleResult(r, out, tau)
+        return CycleResult(r, out, tau, t_read, t_cmd)

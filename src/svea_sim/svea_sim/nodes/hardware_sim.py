@@ -2,7 +2,11 @@
 python-can's ``virtual`` bus (which does not cross processes): the real HAL code
 path -- profile, codec, cyclic exchange, handshake, safety -- against the
 simulated plant.  The ``virtual_joint`` node owns the device side; it takes the
-scenario's timed ``tau_ext`` like the plant node does."""
+scenario's timed ``tau_ext`` like the plant node does.
+
+``hardware_sim --composed --ros-args ...`` also hosts both controllers and runs them
+in the hardware node's cycle, as ``control_node`` with ``joint: can`` does on the
+robot."""
 
 from __future__ import annotations
 
@@ -19,7 +23,10 @@ from sensor_msgs.msg import JointState
 from svea_control.core.config import load_system, resolve_config
 from svea_control.core.scenario import cycle_stamp_ns
 from svea_control.nodes.common import declare, init, spin_nodes
+from svea_control.nodes.control_node import DIRECT
 from svea_control.nodes.hardware import HardwareNode
+from svea_control.nodes.impedance_controller import ImpedanceControllerNode
+from svea_control.nodes.torque_controller import TorqueControllerNode
 from svea_control.rt import RealtimeError, apply_realtime
 from svea_msgs_py import qos, topics
 from svea_msgs_py.convert import MessageError, TimedSetpoint
@@ -110,14 +117,21 @@ def main(args: Sequence[str] | None = None) -> int:
     # three busy threads share the GIL (cycle, virtual joint, executor): switch often
     sys.setswitchinterval(1e-4)
     channel = f"svea-virtual-joint-{os.getpid()}"
+    argv = list(sys.argv if args is None else args)
+    composed = "--composed" in argv[: argv.index("--ros-args") if "--ros-args" in argv else len(argv)]
+    controllers: list[Node] = []
     try:
         hw = HardwareNode(bus_factory=lambda iface, ch, br: can.Bus(interface="virtual", channel=channel))
+        if composed:
+            controllers = [TorqueControllerNode(parameter_overrides=DIRECT),
+                           ImpedanceControllerNode(parameter_overrides=DIRECT)]
+            hw.attach(controllers[1], controllers[0])
         vj = VirtualJointNode(channel, hw)
     except Exception as exc:  # noqa: BLE001 - a bad parameter ends the process with its reason
         print(f"error: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    return spin_nodes([hw, vj], hw.get_parameter("executor").value)
+    return spin_nodes([hw, vj, *controllers], hw.get_parameter("executor").value)
 
 
 if __name__ == "__main__":

@@ -34,7 +34,6 @@ still with tau_m = 0 (standby), which does not trip the watchdog.
 from __future__ import annotations
 
 import bisect
-import sys
 import threading
 import time
 from typing import Any, Sequence
@@ -50,13 +49,14 @@ from std_srvs.srv import Trigger
 from svea_control.core import ConfigError, make_gravity
 from svea_control.core.config import resolve_config, system_from_dict
 from svea_control.core.config import load_yaml
-from svea_control.core.signals import quantize
 from svea_control.nodes.common import declare, diagnostics_msg, main_for, print_summary, status
 from svea_control.nodes.command_gate import CommandGate
-from svea_control.rt import RealtimeError, apply_realtime
+from svea_control.rt import RealtimeError
+from svea_control.runtime import ControlCycle, ControllerChain, JointReading, Pacer
 from svea_msgs_py import qos, topics
-from svea_msgs_py.convert import JointStateWriter, LinkState, MessageError, MotorState, TimedSetpoint, TorqueCommand, ns_to_stamp
+from svea_msgs_py.convert import JointStateWriter, MessageError, TimedSetpoint, TorqueCommand, ns_to_stamp
 
+from ..joint import SimulatedJoint
 from ..plant import FJRPlant, PlantParams
 from ..scenario import cycle_stamp_ns, load_scenario
 
@@ -178,13 +178,15 @@ class PlantNode(Node):
             for ns, val in scen.tau_ext_events():
                 self._add_tau_ext(ns, val)
 
-        self.x = self.plant.rest_state(np.asarray(g["q0"], dtype=float))
+        self.joint = SimulatedJoint(self.plant, self.rate_hz, np.asarray(g["q0"], dtype=float),
+                                    substeps=self.substeps, encoder_resolution=self.enc_res,
+                                    tau_j_resolution=self.tj_res, tau_ext=self._tau_ext_at,
+                                    duration_ns=self.duration_ns)
         # the command rule, shared with the hardware node: k, sto, standby, counts, latency live there
         self.gate = CommandGate(n, self.actuator.tau_m_max, self.rate_hz, self.max_age, self.watchdog_cycles)
         self.counts = self.gate.counts
         self.counts["integrated_on_answer"] = 0   # realtime periods integrated before their tick
         self.latency = self.gate.latency
-        self.tau_m = np.zeros(n)
         self.finished = False
         self._lock = threading.Lock()
 
@@ -204,12 +206,10 @@ class PlantNode(Node):
         self._thread: threading.Thread | None = None
         self._answer = threading.Event()    # realtime: the command answering the newest state is in
         self._newest_ns = -1                # stamp of the newest published state
-        # The cycle thread and the executor thread share the GIL; Python's default
-        # 5 ms switch interval would let one hold it for a whole 15 cycles at 3 kHz.
-        sys.setswitchinterval(min(sys.getswitchinterval(), 1e-4))
         self.min_subscribers = int(g["min_subscribers"])
         self._started = False
         self._direct: tuple[Any, Any] | None = None
+        self.pacer: Pacer | None = None
         if self.get_parameter("trigger").value == "direct":
             pass  # the composing process calls attach() and start_direct()
         elif self.mode == "lockstep":
@@ -263,22 +263,19 @@ class PlantNode(Node):
     _k_first = property(lambda self: self.gate.k_first, lambda self, v: setattr(self.gate, "k_first", v))
 
     def _publish_state(self) -> None:
-        x, ns = self.x, self.stamp()
-        tj = self.plant.tau_j(x)
-        link = LinkState(ns, quantize(x[0], self.enc_res), x[1].copy(), quantize(tj, self.tj_res))
-        motor = MotorState(ns, quantize(x[2], self.enc_res), x[3].copy(), self.tau_m.copy())
+        r = self.joint.read()
         self._answer.clear()
-        self._newest_ns = ns
-        self.gate.published(ns)
-        self._publish_msgs(link, motor)
+        self._newest_ns = r.stamp_ns
+        self.gate.published(r.stamp_ns)
+        self._publish_reading(r)
 
-    def _publish_msgs(self, link: LinkState, motor: MotorState) -> None:
+    def _publish_reading(self, r: JointReading) -> None:
         if self.pub_clock is not None:
             c = Clock()
-            c.clock = ns_to_stamp(link.stamp_ns)
+            c.clock = ns_to_stamp(r.stamp_ns)
             self.pub_clock.publish(c)
-        self.pub_motor.publish(self._w_motor.fill(motor.stamp_ns, motor.theta, motor.thetadot, motor.tau_m))
-        self.pub_link.publish(self._w_link.fill(link.stamp_ns, link.q, link.qdot, link.tau_j))
+        self.pub_motor.publish(self._w_motor.fill(r.stamp_ns, r.theta, r.thetadot, r.tau_m))
+        self.pub_link.publish(self._w_link.fill(r.stamp_ns, r.q, r.qdot, r.tau_j))
 
     def _tau_ext_at(self, ns: int) -> np.ndarray:
         with self._lock:
@@ -288,16 +285,14 @@ class PlantNode(Node):
 
     def _advance(self, tau_m: np.ndarray) -> None:
         """Apply tau_m (saturated as the motor would) over one period and move to k+1."""
-        self.tau_m = np.clip(tau_m, -self.actuator.tau_m_max, self.actuator.tau_m_max)
-        tau_ext = self._tau_ext_at(self.stamp())
-        h = self.T / self.substeps
-        x = self.x
-        for _ in range(self.substeps):
-            x = self.plant.rk4(x, self.tau_m, tau_ext, h)
-        self.x = x
+        self.joint.write(tau_m)
+        self._advanced()
+
+    def _advanced(self) -> None:
+        """Bookkeeping after the joint was written (it is at k + 1 now)."""
         self.k += 1
         self.counts["cycles"] += 1
-        if self.duration_ns and self.stamp() >= self.duration_ns:
+        if self.joint.finished:
             self.finished = True
 
     def _select_command(self) -> np.ndarray | None:
@@ -318,38 +313,43 @@ class PlantNode(Node):
                 self.get_logger().error(f"real-time loop stopped: {exc!r}")
                 raise
 
-    def _enter_realtime(self) -> None:
-        """Apply rt_priority / cpu_affinity to the calling (cycle) thread; a refusal is
-        logged and the loop runs with default scheduling."""
-        if self.rt_priority <= 0 and not self.cpu_affinity:
-            return
+    def _start_pacer(self) -> Pacer:
+        """The cycle thread's pacer, with rt_priority / cpu_affinity applied to the calling
+        thread; a refusal is logged and the loop runs with default scheduling."""
+        pacer = Pacer(self.rate_hz, spin_us=self.spin_margin * 1e6)
         try:
-            self.get_logger().info(f"cycle thread: {apply_realtime(self.rt_priority, self.cpu_affinity)}")
+            applied = pacer.start(self.rt_priority, self.cpu_affinity)
+            if self.rt_priority > 0 or self.cpu_affinity:
+                self.get_logger().info(f"cycle thread: {applied}")
         except RealtimeError as exc:
             self.counts["rt_refused"] = 1
             self.get_logger().error(f"cycle thread keeps default scheduling: {exc}")
+            pacer.start()
+        self.pacer = pacer
+        return pacer
 
     def _realtime_cycles(self) -> None:
-        self._enter_realtime()
-        while self.pub_link.get_subscription_count() < self.min_subscribers and not self._stop.is_set():
-            time.sleep(0.01)
-        t_next = time.monotonic()
-        self._publish_state()
-        while not self._stop.is_set() and not self.finished:
-            t_next += self.T
-            # the answer to the state just published, before the tick: integrate now
-            early = self.integrate_on_answer and self._answer.wait(max(0.0, t_next - self.spin_margin
-                                                                       - time.monotonic()))
-            if early:
-                self.counts["integrated_on_answer"] += 1
-                self._cycle_period()
-            self._wait_until(t_next)
-            if time.monotonic() - t_next > self.T:
-                self.counts["overruns"] += 1
-                t_next = time.monotonic()
-            if not early:
-                self._cycle_period()
+        pacer = self._start_pacer()
+        try:
+            while self.pub_link.get_subscription_count() < self.min_subscribers and not self._stop.is_set():
+                time.sleep(0.01)
+            pacer.t_next = time.monotonic()
             self._publish_state()
+            while not self._stop.is_set() and not self.finished:
+                # the answer to the state just published, before the tick: integrate now
+                early = self.integrate_on_answer and self._answer.wait(
+                    max(0.0, pacer.t_next + self.T - pacer.spin - time.monotonic()))
+                if early:
+                    self.counts["integrated_on_answer"] += 1
+                    self._cycle_period()
+                if pacer.wait() > self.T:
+                    self.counts["overruns"] += 1
+                if not early:
+                    self._cycle_period()
+                self._publish_state()
+                pacer.slack()
+        finally:
+            pacer.stop()
         self.get_logger().info(f"plant finished at t = {self.stamp() * 1e-9:.3f} s")
 
     def _cycle_period(self) -> None:
@@ -360,11 +360,15 @@ class PlantNode(Node):
 
     # direct (composed in one process) ---------------------------------------------------------------
     def attach(self, impedance: Any, torque: Any) -> None:
-        """Close the loop in-process: every cycle calls ``impedance.cycle`` and
-        ``torque.cycle`` synchronously (the controllers still publish tau_d and the
-        command, and keep their parameters, services and diagnostics).  Replaces
-        the topic path; must be called before :meth:`start_direct`."""
+        """Close the loop in-process: the cycle thread runs the stack's one cycle
+        (:class:`~svea_control.runtime.ControlCycle`: this plant read, the controller
+        nodes' stages, this plant written) and publishes the state, tau_d and the
+        command through the nodes' publishers; parameters, services and diagnostics stay
+        with the nodes.  Replaces the topic path; call before :meth:`start_direct`."""
         self._direct = (impedance, torque)
+        self.chain = ControllerChain(impedance.stage, impedance.signal, torque.stage, torque.signal,
+                                     impedance.schedule.at, self.n)
+        self.cycle = ControlCycle(self.joint, self.chain)
 
     def start_direct(self) -> None:
         """Run the attached loop in a thread (lockstep: as fast as possible; realtime: paced)."""
@@ -374,51 +378,46 @@ class PlantNode(Node):
 
     def _direct_cycle(self) -> None:
         imp, tq = self._direct
-        x, ns = self.x, self.stamp()
-        tj = self.plant.tau_j(x)
-        link = LinkState(ns, quantize(x[0], self.enc_res), x[1].copy(), quantize(tj, self.tj_res))
-        motor = MotorState(ns, quantize(x[2], self.enc_res), x[3].copy(), self.tau_m.copy())
-        t0 = time.monotonic()
-        self._publish_msgs(link, motor)
-        cmd = tq.cycle(link, motor, imp.cycle(link))
-        self.latency.add(time.monotonic() - t0)
+        self.cycle.sto = self.sto
+        res = self.cycle.step()
+        t0 = res.read_ns
+        self._advanced()
+        self.latency.add((res.command_ns - t0) * 1e-9)   # state in -> command ready
         self.counts["answers"] += 1
         self.standby = False
-        self._advance(np.zeros(self.n) if self.sto else cmd.tau_m)
+        r, o = res.reading, res.out
+        self.gate.published(r.stamp_ns)
+        self._publish_reading(r)
+        imp.publish_output(r.stamp_ns, o.q_d, o.tau_d, o.tau_d_dot, t0)
+        tq.publish_command(r.stamp_ns, o.tau_m, t0)
 
     def _direct_loop(self) -> None:
+        realtime = self.mode == "realtime"
+        pacer = self._start_pacer() if realtime else None
         try:
-            if self.mode == "realtime":
-                self._enter_realtime()
             while self.pub_link.get_subscription_count() < self.min_subscribers and not self._stop.is_set():
                 time.sleep(0.01)
             self._k_first = self.k
-            t_next = time.monotonic()
+            if pacer is not None:
+                pacer.t_next = time.monotonic()
             while not self._stop.is_set() and not self.finished:
-                if self.mode == "realtime":
-                    t_next += self.T
-                    self._wait_until(t_next)
-                    late = time.monotonic() - t_next
+                if pacer is not None:
+                    late = pacer.wait()
                     self.counts["on_time" if late < self.T else "not_on_time"] += 1
                     if late > self.T:
                         self.counts["overruns"] += 1
-                        t_next = time.monotonic()
                 else:
                     self.counts["on_time"] += 1
                 self._direct_cycle()
+                if pacer is not None:
+                    pacer.slack()
         except Exception as exc:  # noqa: BLE001 - the context goes away under us at shutdown
             if not self._stop.is_set() and rclpy.ok():
                 self.get_logger().error(f"direct loop stopped: {exc!r}")
                 raise
-
-    def _wait_until(self, t: float) -> None:
-        """Sleep, then spin for the last ``spin_margin``; the spin yields the GIL on
-        every turn (time.sleep(0)) so that the executor thread can take in commands."""
-        rem = t - time.monotonic()
-        if rem > self.spin_margin:
-            time.sleep(rem - self.spin_margin)
-        while time.monotonic() < t:
-            time.sleep(0)
+        finally:
+            if pacer is not None:
+                pacer.stop()
 
     # lockstep --------------------------------------------------------------------------------------
     def _lockstep_step(self, cmd: TorqueCommand) -> None:
@@ -489,7 +488,12 @@ class PlantNode(Node):
         """Counters plus derived late / missing numbers (:meth:`CommandGate.timing_counts`):
         a cycle's command is *on time* if it arrived before the next tick; *missing* if
         it never arrived; *late* otherwise."""
-        return self.gate.timing_counts()
+        c = self.gate.timing_counts()
+        if self.pacer is not None:
+            st = self.pacer.stats()
+            c.update({k: st[k] for k in ("stalls_over_5ms", "gc_runs", "jitter_p50_us", "jitter_p99_us",
+                                         "jitter_p999_us", "jitter_max_us")})
+        return c
 
     def _publish_diagnostics(self) -> None:
         self.pub_diag.publish(diagnostics_msg(self, [self.diagnostics()]))
