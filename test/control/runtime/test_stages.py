@@ -120,3 +120,38 @@ def test_chain_splits_bumplessly_when_the_impedance_filter_changes():
     tau_d = np.array([o.tau_d[0] for o in outs])
     # on a settled ramp the split changes nothing: no jump at the boundary
     assert abs(tau_d[150] - tau_d[149]) < 1.01 * abs(tau_d[149] - tau_d[148])
+
+
+@pytest.mark.parametrize("system,controller", [("table2_svea", "sim_svea_tc_df"), ("table2_sea", "sim_sea_tc_df_kd20"),
+                                               ("table2_svea", "svea_tc_vs"), ("table2_sea", "sea_tc_vs")])
+def test_a_law_reads_no_signal_it_does_not_declare(system, controller):
+    # The chain computes only the optional signals a law declares; the commands must be
+    # those of a chain that computes every signal, bit for bit.
+    from svea_control.core.config import load_controller, load_system, resolve_config
+    from svea_control.runtime import SignalFrontEnd
+
+    s = load_system(resolve_config(system, "systems"))
+    c = load_controller(resolve_config(controller, "controllers"), s.actuator)
+    outs = []
+    for full in (False, True):
+        imp = ImpedanceStage(ImpedanceController(c.impedance))
+        tq = TorqueStage(make_torque_controller(s.actuator, c.torque), c.signal.dt)
+        chain = ControllerChain(imp, c.signal, tq, c.signal, lambda ns: np.array([0.05]), 1)
+        if full:
+            chain.front = SignalFrontEnd(c.signal, 1)
+        rng = np.random.default_rng(3)
+        taus = []
+        for k in range(400):
+            q = 0.02 * np.sin(0.01 * k) + 1e-5 * rng.standard_normal()
+            r = JointReading(k, k * 333333, np.array([q]), np.zeros(1), np.array([3.0 * q]),
+                             np.array([q + 1e-4 * np.cos(0.02 * k)]), np.zeros(1), np.zeros(1))
+            taus.append(chain.update(r).tau_m[0])
+        outs.append(np.array(taus))
+    np.testing.assert_array_equal(outs[0], outs[1])
+    assert np.ptp(outs[0]) > 0.0
+
+
+def test_unknown_optional_signal_is_refused():
+    from svea_control.core.signals import SignalChain
+    with pytest.raises(ValueError, match="qdot"):
+        SignalChain(SignalChainParams(), 1, ("qdot",))

@@ -21,16 +21,28 @@ class GravityModel(Protocol):
 
 
 class NoGravity:
-    """tau_g = 0 (the gravity-free examples of Sec. V)."""
+    """tau_g = 0 (the gravity-free examples of Sec. V).  Returns one read-only zero
+    array per shape (no allocation per cycle)."""
+
+    def __init__(self) -> None:
+        self._zeros: dict[tuple[int, ...], np.ndarray] = {}
+
+    def _z(self, q: np.ndarray) -> np.ndarray:
+        shape = q.shape if isinstance(q, np.ndarray) else np.shape(q)
+        z = self._zeros.get(shape)
+        if z is None:
+            z = self._zeros[shape] = np.zeros(shape)
+            z.flags.writeable = False
+        return z
 
     def tau_g(self, q: np.ndarray) -> np.ndarray:
-        return np.zeros(np.shape(q))
+        return self._z(q)
 
     def tau_g_dot(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
-        return np.zeros(np.shape(q))
+        return self._z(q)
 
     def tau_g_ddot(self, q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray) -> np.ndarray:
-        return np.zeros(np.shape(q))
+        return self._z(q)
 
 
 class PendulumGravity:

@@ -19,6 +19,15 @@ class ImpedanceController:
         self.gains = gains
         self.gravity: GravityModel = gravity if gravity is not None else NoGravity()
 
+    @property
+    def gains(self) -> ImpedanceGains:
+        return self._gains
+
+    @gains.setter
+    def gains(self, gains: ImpedanceGains) -> None:
+        self._gains = gains
+        self._neg_K_p = -gains.K_p   # (-K_p) qdot is what -K_p * qdot evaluates, once per gain set
+
     def set_gains(self, gains: ImpedanceGains) -> None:
         """Swap gains at a cycle boundary (the law is static: no state to carry)."""
         if gains.n != self.gains.n:
@@ -35,4 +44,4 @@ class ImpedanceController:
 
     def tau_d_dot(self, q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray) -> np.ndarray:
         """Time derivative of (6) with q_d held constant."""
-        return -self.gains.K_p * qdot - self.gains.K_d * qddot + self.gravity.tau_g_dot(q, qdot)
+        return self._neg_K_p * qdot - self.gains.K_d * qddot + self.gravity.tau_g_dot(q, qdot)

@@ -52,11 +52,13 @@ class LowPass:
         self._primed = True
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
+        """The next output.  The returned array is never written to afterwards (the state
+        is rebound, not updated in place), so callers may keep it."""
         if not self._primed:
             self.reset(x)
-            return self.y.copy()
+            return self.y
         self.y = self.y + self.alpha * (x - self.y)
-        return self.y.copy()
+        return self.y
 
 
 class Differentiator:
@@ -72,11 +74,11 @@ class Differentiator:
         self._primed = True
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        x = np.asarray(x, dtype=float)
+        x = np.array(x, dtype=float)   # a copy: the caller may change its array later
         if not self._primed:
             self.reset(x)
         d = (x - self.prev) / self.dt
-        self.prev = x.copy()
+        self.prev = x
         return d
 
 
@@ -96,7 +98,7 @@ class FilteredDerivative:
         return self.lpf(self.diff(x))
 
 
-@dataclass
+@dataclass(slots=True)
 class JointEstimate:
     """Signals a controller uses (subscript c in Fig. 11), shape (N,) each."""
 
@@ -115,12 +117,24 @@ class SignalChain:
     qdot_c and thetadot_c are filtered backward differences of the quantised
     positions; qddot_c is the filtered difference of qdot_c (the double derivative
     of q); tau_j_dot_c the filtered difference of the measured joint torque.
+
+    ``optional`` names which of ``thetadot`` and ``tau_j_dot`` are computed (a law
+    that reads neither saves their filters each cycle); the others are zero.
     """
 
-    def __init__(self, params: SignalChainParams, n: int) -> None:
+    OPTIONAL = ("thetadot", "tau_j_dot")
+
+    def __init__(self, params: SignalChainParams, n: int, optional: tuple[str, ...] | frozenset[str] = OPTIONAL) -> None:
+        unknown = set(optional) - set(self.OPTIONAL)
+        if unknown:
+            raise ValueError(f"optional signals: unknown {sorted(unknown)}; expected a subset of {self.OPTIONAL}")
         self.params = params
         dt = params.dt
         self.n = n
+        self._want_thetadot = "thetadot" in optional
+        self._want_tau_j_dot = "tau_j_dot" in optional
+        self._zero = np.zeros(n)
+        self._zero.flags.writeable = False
         self._qdot = FilteredDerivative(params.fc_qdot, dt, n)
         self._qddot = FilteredDerivative(params.fc_qddot, dt, n)
         self._thetadot = FilteredDerivative(params.fc_thetadot, dt, n)
@@ -150,13 +164,14 @@ class SignalChain:
     def measure(self, q: np.ndarray, theta: np.ndarray, tau_j: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Quantise raw positions and torque as the encoders/sensor would."""
         p = self.params
-        return (quantize(q, p.encoder_resolution), quantize(theta, p.encoder_resolution),
-                quantize(tau_j, p.tau_j_resolution))
+        # theta is read only through thetadot: left as it is when that is not computed
+        th = quantize(theta, p.encoder_resolution) if self._want_thetadot else theta
+        return quantize(q, p.encoder_resolution), th, quantize(tau_j, p.tau_j_resolution)
 
     def update(self, q_m: np.ndarray, theta_m: np.ndarray, tau_j_m: np.ndarray) -> JointEstimate:
         """One sample of already-measured signals -> controller signals."""
         qdot = self._qdot(q_m)
         qddot = self._qddot(qdot)
-        thetadot = self._thetadot(theta_m)
-        tau_j_dot = self._tau_j_dot(tau_j_m)
+        thetadot = self._thetadot(theta_m) if self._want_thetadot else self._zero
+        tau_j_dot = self._tau_j_dot(tau_j_m) if self._want_tau_j_dot else self._zero
         return JointEstimate(q_m, qdot, qddot, theta_m, thetadot, tau_j_m, tau_j_dot)

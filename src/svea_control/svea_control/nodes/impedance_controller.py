@@ -68,7 +68,7 @@ class ImpedanceControllerNode(ControllerNode):
         self.stage = ImpedanceStage(self.impedance_law)
         self.requested_gains = self.impedance_law.gains   # the newest accepted (the cycle applies it)
         self.signal = self._signal(v)
-        self.front = SignalFrontEnd(self.signal, n)
+        self.front = SignalFrontEnd(self.signal, n, ())   # (6) reads q, q' and q'' only
         self.schedule = SetpointSchedule(np.asarray(v["q_d"], dtype=float))
         self.names = list(v["joint_names"])
         self._writer = JointStateWriter(self.names)

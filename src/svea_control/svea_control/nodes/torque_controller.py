@@ -91,9 +91,9 @@ class TorqueControllerNode(ControllerNode):
         vals = self._values()
         self.gains = torque_from_params(vals, self.actuator)
         self.signal = signal_from_params(vals)
-        self.front = SignalFrontEnd(self.signal, n)
         self.stage = TorqueStage(make_torque_controller(self.actuator, self.gains, make_gravity(self.system.gravity)),
                                  self.signal.dt, enabled=bool(vals["start_enabled"]))
+        self.front = SignalFrontEnd(self.signal, n, self.stage.ctrl.signals)
         self.ctrl = self.stage.ctrl
         self.needs_motor = self.gains.law in ("svea_tc_vs", "sea_tc_vs")
         self.names = list(vals["joint_names"])

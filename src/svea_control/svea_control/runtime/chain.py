@@ -29,7 +29,7 @@ def same_impedance_signals(a: SignalChainParams, b: SignalChainParams) -> bool:
     return all(getattr(a, k) == getattr(b, k) for k in IMPEDANCE_SIGNALS)
 
 
-@dataclass
+@dataclass(slots=True)
 class ChainOutput:
     """What one cycle of the chain produced (arrays of shape (N,))."""
 
@@ -54,10 +54,11 @@ class ControllerChain:
                  q_d: Callable[[int], np.ndarray], n: int) -> None:
         self.impedance, self.torque, self.q_d = impedance, torque, q_d
         self.n = n
-        self.front = SignalFrontEnd(torque_signal, n)
+        # the torque law's optional signals only; the impedance law reads q, q', q''
+        self.front = SignalFrontEnd(torque_signal, n, torque.ctrl.signals)
         self.impedance_signal = impedance_signal
         self.front_imp: SignalFrontEnd | None = (None if same_impedance_signals(impedance_signal, torque_signal)
-                                                 else SignalFrontEnd(impedance_signal, n))
+                                                 else SignalFrontEnd(impedance_signal, n, ()))
         self._zero = np.zeros(n)
 
     @property

@@ -18,7 +18,7 @@ from .chain import ChainOutput, ControllerChain
 from .joint import JointInterface, JointReading
 
 
-@dataclass
+@dataclass(slots=True)
 class CycleResult:
     """One cycle: the reading, what the chain computed, and the motor torque written
     (zero under safe torque off; the previous command with a one-sample delay)."""

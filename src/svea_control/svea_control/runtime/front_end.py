@@ -15,10 +15,11 @@ class SignalFrontEnd:
     """A :class:`~svea_control.core.signals.SignalChain` that starts itself at rest at
     the first sample it sees, and after :meth:`restart`."""
 
-    def __init__(self, params: SignalChainParams, n: int) -> None:
+    def __init__(self, params: SignalChainParams, n: int,
+                 optional: tuple[str, ...] | frozenset[str] = SignalChain.OPTIONAL) -> None:
         self.params = params
         self.n = n
-        self.chain = SignalChain(params, n)
+        self.chain = SignalChain(params, n, optional)
         self.primed = False
 
     def set_params(self, params: SignalChainParams) -> None:

@@ -13,7 +13,7 @@ from typing import Protocol
 import numpy as np
 
 
-@dataclass
+@dataclass(slots=True)
 class JointReading:
     """Link and motor state of cycle ``k``, shape (N,) each.
 

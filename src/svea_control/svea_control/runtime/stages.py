@@ -108,7 +108,7 @@ class TorqueStage:
         if not self.enabled:
             return self._zero
         tau_m = self.ctrl.step(inp, self.dt)
-        if not np.all(np.isfinite(tau_m)):
+        if not np.isfinite(tau_m).all():
             self.counts["nonfinite_output"] += 1
             self.ctrl.reset()
             return self._zero

@@ -145,6 +145,8 @@ class PlantNode(Node):
                 "composed in this process are called in the cycle (see attach)", read_only=True)
         declare(self, "min_subscribers", 0, "hold the first state until joint_states has this many readers",
                 lo=0, hi=100, integer=True, read_only=True)
+        declare(self, "publish_every", 1, "composed (control_node): publish the cyclic topics every Nth cycle "
+                "(1: every cycle, for full-rate recording)", lo=1, hi=1000, integer=True, read_only=True)
         declare(self, "joint_names", topics.joint_names(n), "joint names", read_only=True)
         declare(self, "qos_reliable", True, "reliable (true) or best-effort cyclic topics", read_only=True)
         g = {k: self.get_parameter(k).value for k in (
@@ -166,6 +168,7 @@ class PlantNode(Node):
         self.lockstep_timeout = float(g["lockstep_timeout"])
         self.spin_margin = float(g["spin_margin_us"]) * 1e-6
         self.integrate_on_answer = bool(self.get_parameter("integrate_on_answer").value)
+        self.publish_every = int(self.get_parameter("publish_every").value)
         self.rt_priority = int(self.get_parameter("rt_priority").value)
         self.cpu_affinity = [int(c) for c in self.get_parameter("cpu_affinity").value if int(c) >= 0]
         self.names = list(g["joint_names"])
@@ -387,9 +390,10 @@ class PlantNode(Node):
         self.standby = False
         r, o = res.reading, res.out
         self.gate.published(r.stamp_ns)
-        self._publish_reading(r)
-        imp.publish_output(r.stamp_ns, o.q_d, o.tau_d, o.tau_d_dot, t0)
-        tq.publish_command(r.stamp_ns, o.tau_m, t0)
+        if r.k % self.publish_every == 0:
+            self._publish_reading(r)
+            imp.publish_output(r.stamp_ns, o.q_d, o.tau_d, o.tau_d_dot, t0)
+            tq.publish_command(r.stamp_ns, o.tau_m, t0)
 
     def _direct_loop(self) -> None:
         realtime = self.mode == "realtime"

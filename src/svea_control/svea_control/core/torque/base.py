@@ -21,7 +21,7 @@ from ..params import ActuatorParams, ConfigError, TorqueGains
 from ..signals import JointEstimate, saturate
 
 
-@dataclass
+@dataclass(slots=True)
 class TorqueLoopInput:
     """What a torque loop sees in one cycle: the controller-side joint signals
     and the desired joint torque tau_d (6) with its time derivative."""
@@ -47,6 +47,8 @@ class TorqueController(ABC):
     #: the integrator state used to absorb a gain change (bumpless transfer)
     bumpless_state: ClassVar[str | None] = None
     requires_viscosity: ClassVar[bool] = False
+    #: the optional signals of :class:`~svea_control.core.signals.SignalChain` the law reads
+    signals: ClassVar[frozenset[str]] = frozenset()
 
     def __init__(self, actuator: ActuatorParams, gains: TorqueGains,
                  gravity: GravityModel | None = None) -> None:
@@ -61,6 +63,15 @@ class TorqueController(ABC):
         self.saturated = np.zeros(n, dtype=bool)
         self._h_key: tuple | None = None
         self._h = np.zeros_like(self.x)
+
+    @property
+    def gains(self) -> TorqueGains:
+        return self._gains
+
+    @gains.setter
+    def gains(self, gains: TorqueGains) -> None:
+        self._gains = gains
+        self._lcB = gains.load_comp * self.actuator.B   # the B qddot compensation gain, once per gain set
 
     # -- validation -------------------------------------------------------------------
     def _check_gains(self, gains: TorqueGains) -> None:
@@ -112,7 +123,7 @@ class TorqueController(ABC):
         tau = saturate(tau_u, self.actuator.tau_m_max)
         xdot = self.derivative(self.x, inp)
         sat = tau != tau_u
-        if sat.any():
+        if sat.any():   # (the method: a third of np.any's per-call cost)
             for r in self._int_rows:
                 push = sat & (np.sign(xdot[r]) == np.sign(tau_u))
                 xdot[r] = np.where(push, 0.0, xdot[r])
@@ -125,12 +136,13 @@ class TorqueController(ABC):
         """Exponential-Euler weights h = (1 - exp(-a dt)) / a (dt where a = 0), per state.
 
         Cached: they change only with the gains (set_gains) or ``dt``."""
-        key = (dt, self.gains, self.actuator)  # holds the objects, so identity cannot be reused
-        if self._h_key is None or key[0] != self._h_key[0] or any(a is not b for a, b in zip(key[1:], self._h_key[1:])):
-            a = self.decay_rates()
-            with np.errstate(divide="ignore", invalid="ignore"):
-                self._h = np.where(a > 0.0, -np.expm1(-a * dt) / np.where(a > 0.0, a, 1.0), dt)
-            self._h_key = key
+        hk = self._h_key  # holds the objects, so identity cannot be reused
+        if hk is not None and hk[0] == dt and hk[1] is self.gains and hk[2] is self.actuator:
+            return self._h
+        a = self.decay_rates()
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self._h = np.where(a > 0.0, -np.expm1(-a * dt) / np.where(a > 0.0, a, 1.0), dt)
+        self._h_key = (dt, self.gains, self.actuator)
         return self._h
 
     # -- runtime tuning ----------------------------------------------------------------------

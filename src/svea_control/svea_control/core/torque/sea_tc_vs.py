@@ -24,6 +24,7 @@ class SeaTcVs(TorqueController):
     state_names = ("xi", "phi")
     integrator_states = ("xi", "phi")
     bumpless_state = "phi"
+    signals = frozenset({"thetadot"})
 
     def _e_w(self, x: np.ndarray, inp: TorqueLoopInput) -> np.ndarray:
         g, est = self.gains, inp.est
@@ -36,4 +37,7 @@ class SeaTcVs(TorqueController):
         return g.P_w * self._e_w(x, inp) + g.I_w * x[1] + ff
 
     def derivative(self, x: np.ndarray, inp: TorqueLoopInput) -> np.ndarray:
-        return np.stack([inp.tau_d - inp.est.tau_j, self._e_w(x, inp)])
+        dx = np.empty_like(x)   # row fill: a third of np.stack's cost
+        dx[0] = inp.tau_d - inp.est.tau_j
+        dx[1] = self._e_w(x, inp)
+        return dx

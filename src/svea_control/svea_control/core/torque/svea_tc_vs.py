@@ -24,12 +24,13 @@ class SveaTcVs(TorqueController):
     state_names = ("phi", "z", "g")
     integrator_states = ("phi",)
     bumpless_state = "phi"
+    signals = frozenset({"thetadot"})
     requires_viscosity = True
 
     def _terms(self, x: np.ndarray, inp: TorqueLoopInput) -> tuple[np.ndarray, np.ndarray]:
         g, a, est = self.gains, self.actuator, inp.est
         e = inp.tau_d - est.tau_j
-        v = a.B * g.load_comp * est.qddot + est.tau_j + x[2]
+        v = self._lcB * est.qddot + est.tau_j + x[2]   # _lcB = load_comp * B
         w = (v - g.I_w * x[1]) / g.P_w
         thetadot_d = est.thetadot + a.B * g.L_p * e + w
         return thetadot_d - est.thetadot, w
@@ -41,8 +42,11 @@ class SveaTcVs(TorqueController):
     def derivative(self, x: np.ndarray, inp: TorqueLoopInput) -> np.ndarray:
         a, est = self.actuator, inp.est
         e_w, w = self._terms(x, inp)
-        g_dot = (a.B * self.tau_g_ddot(est) - a.K_j * x[2]) / a.D_j
-        return np.stack([e_w, w, g_dot])
+        dx = np.empty_like(x)   # row fill: a third of np.stack's cost
+        dx[0] = e_w
+        dx[1] = w
+        dx[2] = (a.B * self.tau_g_ddot(est) - a.K_j * x[2]) / a.D_j
+        return dx
 
     def decay_rates(self) -> np.ndarray:
         a, g = self.actuator, self.gains
