@@ -50,7 +50,7 @@ NODE_MODULES = {
     "recorder": "svea_control.nodes.recorder",
     "hardware": "svea_sim.nodes.hardware_sim",   # the hardware node on a virtual joint (CAN HAL path)
 }
-DEPLOYMENTS = ("composed", "separate")
+DEPLOYMENTS = ("composed", "split", "separate")
 MCAP_NAME = "run.mcap"
 LINK_GRACE_S = 0.5
 """Observer: seconds between its tau_d / motor_states readers matching and subscribing
@@ -84,8 +84,11 @@ class RunConfig:
     extra: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
-def node_parameters(cfg: RunConfig) -> dict[str, dict[str, Any]]:
-    """The generated params file content: one section per node FQN."""
+def node_parameters(cfg: RunConfig, managed: bool = False) -> dict[str, dict[str, Any]]:
+    """The generated params file content: one section per node FQN.
+
+    ``managed``: the nodes wait in *unconfigured* for their lifecycle transitions (as
+    :func:`run` drives them); otherwise each configures and activates itself."""
     sysp = str(resolve_config(cfg.system, "systems"))
     ctlp = str(resolve_config(cfg.controller, "controllers"))
     scnp = str(resolve_config(cfg.scenario, "scenarios"))
@@ -113,19 +116,27 @@ def node_parameters(cfg: RunConfig) -> dict[str, dict[str, Any]]:
     imp = dict(common, q_d=scen.q0.tolist(), scenario_file=scnp if lock else "")
     if cfg.deployment not in DEPLOYMENTS:
         raise ConfigError("--deployment", f"expected one of {', '.join(DEPLOYMENTS)}, got {cfg.deployment!r}")
-    composed = cfg.deployment == "composed"
+    composed = cfg.deployment in ("composed", "split")
     if composed:
-        # the controllers run in the joint's cycle: they read no joint_states
-        plant["min_subscribers"] = int(cfg.record) + int(cfg.mcap) + driver
+        # the controllers run in the joint's cycle: they read no joint_states (split: the impedance node does)
+        plant["min_subscribers"] = int(cfg.record) + int(cfg.mcap) + driver + int(cfg.deployment == "split")
+    if cfg.deployment == "split" and lock:
+        raise ConfigError("--deployment", "split runs in realtime (tau_d by topic is not lockstep): use composed "
+                                          "or separate with --mode lockstep")
     ns = cfg.namespace.rstrip("/")
     out = {f"{ns}/plant": plant, f"{ns}/torque_controller": torque, f"{ns}/impedance_controller": imp}
     if composed:
-        out[f"{ns}/control_node"] = {"joint": "can" if cfg.hardware else "sim", "executor": cfg.executor}
+        out[f"{ns}/control_node"] = {"joint": "can" if cfg.hardware else "sim", "executor": cfg.executor,
+                                     "autostart": not managed,
+                                     "impedance": "topic" if cfg.deployment == "split" else "in_process"}
+    for d in (plant, torque, imp):
+        d["autostart"] = not managed
     if cfg.hardware:
         if lock:
             raise ConfigError("--hardware", "the CAN path runs in realtime")
         out.pop(f"{ns}/plant")
-        out[f"{ns}/hardware"] = {k: plant[k] for k in ("system_file", "executor", "rate_hz", "min_subscribers")
+        out[f"{ns}/hardware"] = {k: plant[k] for k in ("system_file", "executor", "rate_hz", "min_subscribers",
+                                                        "autostart")
                                  if k in plant} | {"profile_file": cfg.can_profile,
                                                    **{k: plant[k] for k in ("rt_priority", "cpu_affinity")
                                                       if k in plant}}
@@ -168,8 +179,9 @@ def start_children(cfg: RunConfig, params_file: Path, env: dict[str, str]) -> li
     extra: list[str] = []
     for f in cfg.params_files:
         extra += ["--params-file", str(f)]
-    groups = ([("stack", "svea_sim.nodes.hardware_sim" if cfg.hardware else "svea_control.nodes.control_node")]
-              if cfg.deployment == "composed" else
+    stack = ("stack", NODE_MODULES["hardware"] if cfg.hardware else "svea_control.nodes.control_node")
+    groups = ([stack] if cfg.deployment == "composed" else
+              [stack, ("impedance_controller", NODE_MODULES["impedance_controller"])] if cfg.deployment == "split" else
               [(n, NODE_MODULES[n]) for n in ("torque_controller", "impedance_controller",
                                                 "hardware" if cfg.hardware else "plant")])
     if cfg.mcap:
@@ -178,7 +190,8 @@ def start_children(cfg: RunConfig, params_file: Path, env: dict[str, str]) -> li
     for name, module in groups:
         log = cfg.out / f"{name}.log"
         fh = open(log, "w")
-        flags = ["--composed"] if module == NODE_MODULES["hardware"] and cfg.deployment == "composed" else []
+        flags = ([f"--{cfg.deployment}"] if module == NODE_MODULES["hardware"] and cfg.deployment != "separate"
+                 else [])
         cmd = [sys.executable, "-m", module, *flags, "--ros-args", "--params-file", str(params_file), *extra]
         children.append(Child(name, subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env), log))
     return children
@@ -327,10 +340,11 @@ def run(cfg: RunConfig, log=print) -> dict[str, Any]:
     import rclpy
 
     from svea_control.nodes.common import make_executor
+    from svea_control.tools.lifecycle_manager import LifecycleError, LifecycleManager
     from svea_control.tools.scenario_driver import ScenarioDriver
 
     cfg.out.mkdir(parents=True, exist_ok=True)
-    params = node_parameters(cfg)
+    params = node_parameters(cfg, managed=True)
     params_file = cfg.out / "params.yaml"
     params_file.write_text(yaml.safe_dump(params, sort_keys=False))
     system = load_system(resolve_config(cfg.system, "systems"))
@@ -368,7 +382,22 @@ def run(cfg: RunConfig, log=print) -> dict[str, Any]:
     children = start_children(cfg, params_file, env)
     log(f"started {', '.join(f'{c.name} (pid {c.proc.pid})' for c in children)}; {cfg.mode} at {cfg.rate_hz:g} Hz")
     enabled: tuple[bool, str] | None = None
-    if cfg.hardware:
+    ns = cfg.namespace.rstrip("/")
+    joint = f"{ns}/hardware" if cfg.hardware else f"{ns}/plant"
+    lifecycle_error = ""
+    try:
+        mgr = LifecycleManager(observer, [f"{ns}/torque_controller", f"{ns}/impedance_controller", joint])
+        mgr.wait(timeout=60.0)
+        # the controllers first (they answer with zero until active), then the joint: the
+        # plant's activation starts its cycle; the hardware's runs the enable handshake,
+        # through ~/enable, which retries and reports the handshake's answer
+        mgr.bring_up([f"{ns}/torque_controller", f"{ns}/impedance_controller"])
+        mgr.bring_up([joint], activate=not cfg.hardware)
+    except LifecycleError as exc:
+        lifecycle_error = str(exc)
+        log(f"lifecycle: {exc}")
+        enabled = (False, lifecycle_error)
+    if cfg.hardware and not lifecycle_error:
         enabled = enable_hardware(observer, cfg.namespace, children=children)
         log(f"hardware: {enabled[1]}")
         if enabled[0] and driver is not None:
@@ -412,7 +441,9 @@ def run(cfg: RunConfig, log=print) -> dict[str, Any]:
         "cpu_percent": {c.name: 100.0 * c.cpu_s / wall if wall > 0 else math.nan for c in children},
         "nodes": summaries, "recorded_cycles": int(res.t.size),
     }
-    if enabled is not None:
+    if lifecycle_error:
+        summary["lifecycle_error"] = lifecycle_error
+    elif enabled is not None:
         summary["hardware_enable"] = {"success": enabled[0], "message": enabled[1]}
     rec = summaries.get(f"{cfg.namespace.rstrip('/')}/recorder")
     if rec is not None:
@@ -483,7 +514,8 @@ def _clean(obj: Any) -> Any:
 def format_summary(s: dict[str, Any]) -> str:
     """Human-readable lines of a run summary."""
     p = s.get("nodes", {}).get("/svea/plant") or s.get("nodes", {}).get("/svea/hardware", {})
-    dep = {"composed": "composed (one process, one cycle)", "separate": "separate processes"}.get(
+    dep = {"composed": "composed (one process, one cycle)", "separate": "separate processes",
+           "split": "split (joint + torque loop in one cycle, impedance by topic)"}.get(
         s.get("deployment", ""), str(s.get("deployment")))
     lines = [f"run: {s['mode']} at {s['rate_hz']:g} Hz, {dep}, "
              f"{'completed' if s['completed'] else 'NOT completed'} in {s['wall_time_s']:.1f} s wall"]
@@ -499,6 +531,8 @@ def format_summary(s: dict[str, Any]) -> str:
                      f" p99 {us('latency_p99_us')}, max {us('latency_max_us')}; late {pct('late_fraction')}, "
                      f"missing {pct('missing_fraction')}, stalls over 5 ms {p.get('stalls_over_5ms', 'n/a')}, "
                      f"watchdog trips {p.get('watchdog_trips', 0)}")
+    if "lifecycle_error" in s:
+        lines.append(f"error: {s['lifecycle_error']}")
     if "hardware_enable" in s:
         he = s["hardware_enable"]
         lines.append(f"hardware: {'enabled' if he['success'] else 'NOT enabled'}: {he['message']}")
@@ -524,7 +558,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--duration", type=float, default=None)
     p.add_argument("--deployment", choices=DEPLOYMENTS, default="composed",
                    help="composed: the joint and both controllers in one process, one cycle (control_node); "
-                        "separate: three processes over DDS (default: %(default)s)")
+                        "split: the joint and the torque loop in one cycle, the impedance node in its own "
+                        "process; separate: three processes over DDS (default: %(default)s)")
     p.add_argument("--executor", choices=("events", "single"), default="events")
     p.add_argument("--params-file", action="append", default=[], help="extra ROS params file (repeatable)")
     p.add_argument("--out", default="runs/bringup")

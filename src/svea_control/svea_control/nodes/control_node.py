@@ -32,11 +32,14 @@ from svea_msgs_py import topics
 
 from .common import declare, init, spin_nodes
 from .impedance_controller import ImpedanceControllerNode
+from .lifecycle import autostart, bring_up
 from .torque_controller import TorqueControllerNode
 
 JOINT_GROUP = "svea_control.joints"
 BUILTIN_JOINTS = {"can": "svea_control.nodes.hardware:HardwareNode"}
-DIRECT = [Parameter("trigger", value="direct")]
+DIRECT = [Parameter("trigger", value="direct"), Parameter("autostart", value=False)]
+"""Overrides for the hosted nodes: the cycle calls them, and this process drives their lifecycle."""
+SPLIT = [Parameter("trigger", value="split"), Parameter("autostart", value=False)]
 
 
 def joint_plugins() -> dict[str, str]:
@@ -67,6 +70,15 @@ class ControlHost(Node):
         self.joint = declare(self, "joint", "sim", "the joint this process drives: sim (simulated plant) or can "
                              "(the CAN hardware node); plugins of the svea_control.joints group", read_only=True)
         self.executor_kind = declare(self, "executor", "events", "executor: events or single", read_only=True)
+        self.impedance = declare(self, "impedance", "in_process", "in_process: the impedance law runs in this "
+                                 "cycle (composed); topic: in its own process, tau_d by topic, the newest at most "
+                                 "the torque node's tau_d_max_age cycles old (split)", read_only=True)
+        if self.impedance not in ("in_process", "topic"):
+            raise ValueError(f"impedance: expected in_process or topic, got {self.impedance!r}")
+        self.autostart = bool(declare(self, "autostart", True, "configure and activate the hosted nodes at "
+                                      "start-up (false: drive each one's lifecycle services); a CAN joint is "
+                                      "only configured: its activation runs the enable handshake",
+                                      read_only=True))
 
 
 def main(args: Sequence[str] | None = None) -> int:
@@ -74,18 +86,23 @@ def main(args: Sequence[str] | None = None) -> int:
     try:
         host = ControlHost()
         joint_cls = load_joint(host.joint)
-        torque = TorqueControllerNode(parameter_overrides=DIRECT)
-        impedance = ImpedanceControllerNode(parameter_overrides=DIRECT)
+        split = host.impedance == "topic"
+        torque = TorqueControllerNode(parameter_overrides=SPLIT if split else DIRECT)
+        impedance = None if split else ImpedanceControllerNode(parameter_overrides=DIRECT)
         joint = joint_cls(parameter_overrides=DIRECT)
         joint.attach(impedance, torque)
+        if host.autostart:
+            bring_up(torque)
+            if impedance is not None:
+                bring_up(impedance)
+            autostart(joint)
     except Exception as exc:  # noqa: BLE001 - a bad parameter ends the process with its reason
         print(f"error: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    joint.start_direct()
     # closed in this order at shutdown: the joint first, so that its cycle thread has
     # stopped calling the controllers' stages before they are destroyed
-    return spin_nodes([joint, torque, impedance, host], host.executor_kind)
+    return spin_nodes([n for n in (joint, torque, impedance, host) if n is not None], host.executor_kind)
 
 
 if __name__ == "__main__":

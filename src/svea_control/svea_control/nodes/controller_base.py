@@ -8,7 +8,7 @@ import math
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
@@ -20,25 +20,34 @@ from ..core.guard import GuardVerdict
 from ..core.params import ActuatorParams
 from ..timing import LatencyWindow, RateMeter
 from .common import declare, diagnostics_msg, print_summary, status
+from .lifecycle import SUCCESS, ManagedNode, bring_up, declare_autostart, lifecycle_state
 
 
 RESTART_JUMP_NS = 500_000_000
 """A state stamp this far behind the last answered one means the plant restarted."""
 
 
-class ControllerNode(Node):
+class ControllerNode(ManagedNode):
     """Base of the controller nodes.
 
     Subclasses declare their own parameters between ``__init__`` and
     :meth:`declare_common`, set ``counts`` and ``verdict``, and implement
     :meth:`on_enable`, :meth:`on_disable`, :meth:`on_reset`,
-    :meth:`diagnostic_values` and ``_on_set_parameters``.
+    :meth:`diagnostic_values` and ``_on_set_parameters``; they call
+    :meth:`start_common` last.
+
+    Lifecycle: built at construction (configs loaded, gains checked), so *configure*
+    has nothing left to do; *activate* enables the law (the ``~/enable`` of before),
+    *deactivate* disables it (zero output, filters kept warm), *cleanup* leaves it
+    disabled.  While not active the node still answers every state, with zero.
     """
 
     def __init__(self, name: str, **kwargs: Any) -> None:
         kwargs.setdefault("namespace", topics.NAMESPACE)
         super().__init__(name, **kwargs)
         declare(self, "executor", "events", "executor: events or single", read_only=True)
+        self._autostart = declare_autostart(self)
+        self.transition_error = ""
         sys_file = declare(self, "system_file", "table2_svea", "system YAML (path or name under config/systems)",
                            read_only=True)
         ctl_file = declare(self, "controller_file", "sim_svea_tc_df",
@@ -82,16 +91,58 @@ class ControllerNode(Node):
         self.create_service(Trigger, topics.RESET_INTEGRATORS, self._service(self.on_reset))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(1.0, self._publish_diagnostics)
+        self.on_disable()    # unconfigured: zero output until activated
+        if self._autostart:
+            bring_up(self)
+
+    # -- lifecycle ------------------------------------------------------------------------------
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        if self.combined_violation:
+            self.transition_error = "the combined gains violate the passivity condition (see /diagnostics)"
+            self.get_logger().error(f"not activated: {self.transition_error}")
+            return TransitionCallbackReturn.FAILURE
+        self.on_enable_law()
+        return SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.on_disable()
+        return SUCCESS
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.on_disable()
+        return SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.on_disable()
+        return SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.on_disable()
+        return SUCCESS
 
     @staticmethod
     def _service(hook):
         def handle(req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
-            res.success, res.message = True, hook()
+            out = hook()
+            res.success, res.message = out if isinstance(out, tuple) else (True, out)
             return res
         return handle
 
     # -- hooks -------------------------------------------------------------------------------
-    def on_enable(self) -> str:
+    def on_enable(self) -> tuple[bool, str]:
+        """``~/enable``: refused unless active (activation is what enables the law) and
+        while the combined gains violate the passivity condition."""
+        state = lifecycle_state(self)
+        if state != "active":
+            return False, f"not enabled: the node is {state} (activate it: lifecycle transition 'activate')"
+        if self.combined_violation:
+            return False, "not enabled: the combined gains violate the passivity condition (see /diagnostics)"
+        return True, self.on_enable_law()
+
+    def on_enable_law(self) -> str:
         raise NotImplementedError
 
     def on_disable(self) -> str:
@@ -153,7 +204,8 @@ class ControllerNode(Node):
             level, msg = DiagnosticStatus.ERROR, "gains violate the passivity condition"
         elif v is not None and v.unsafe:
             level, msg = DiagnosticStatus.WARN, "gains violate the passivity condition (allowed)"
-        vals = {**self.diagnostic_values(), "enabled": self.enabled, "loop_rate_hz": self.rate.read(),
+        vals = {**self.diagnostic_values(), "lifecycle": lifecycle_state(self), "enabled": self.enabled,
+                "loop_rate_hz": self.rate.read(),
                 **self.compute_time.percentiles_named("compute"),
                 "passivity_margin": v.margin if v is not None and math.isfinite(v.margin) else float("nan"),
                 "passivity": v.reason if v is not None else "", "combined_condition_violated": self.combined_violation,

@@ -25,6 +25,14 @@ Safety:
   cycling, so that when the joint answers again ``~/enable`` re-enables it.
 
 Everything is counted on ``/diagnostics``; malformed frames are dropped, never raised.
+
+Lifecycle: *configure* opens the bus and starts the cyclic exchange (zero torque,
+disabled); *activate* runs the enable handshake and fails, with the reason, when it
+does not complete; *deactivate* runs the disable handshake (zero torque); *cleanup*
+stops the exchange and closes the bus.  ``~/enable`` activates an inactive node, or
+re-enables an active one after a fault; ``~/disable`` deactivates.  With
+``autostart`` the node only configures itself: the motor is never enabled without
+a request.
 """
 
 from __future__ import annotations
@@ -37,7 +45,7 @@ from typing import Any, Callable, Sequence
 import can
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
@@ -51,15 +59,20 @@ from ..rt import RealtimeError
 from ..runtime import ControllerChain, JointReading, Pacer
 from .command_gate import CommandGate
 from .common import declare, diagnostics_msg, main_for, print_summary, status
+from .lifecycle import FAILURE, SUCCESS, ManagedNode, autostart, declare_autostart, lifecycle_state
 
 
-class HardwareNode(Node):
+class HardwareNode(ManagedNode):
     """The joint on a CAN bus (see the module docstring)."""
+
+    AUTOSTART = "configure"   # autostart never runs the enable handshake
 
     def __init__(self, bus_factory: Callable[[str, str, int], can.BusABC] | None = None, **kwargs: Any) -> None:
         kwargs.setdefault("namespace", topics.NAMESPACE)
         super().__init__(topics.HARDWARE, **kwargs)
         declare(self, "executor", "events", "executor: events or single", read_only=True)
+        do_autostart = declare_autostart(self)
+        self.transition_error = ""
         g = {
             "interface": declare(self, "interface", "socketcan", "python-can interface (socketcan; virtual in tests)",
                                  read_only=True),
@@ -116,13 +129,11 @@ class HardwareNode(Node):
         self.min_subscribers = int(g["min_subscribers"])
         wd = int(g["watchdog_cycles"]) or max(1, int(math.ceil(0.1 * self.rate_hz)))
         self.gate = CommandGate(1, self.actuator.tau_m_max, self.rate_hz, int(g["max_command_age"]), wd)
-        factory = bus_factory or (lambda iface, ch, br: can.Bus(interface=iface, channel=ch, bitrate=br))
-        try:
-            self.bus = factory(g["interface"], g["channel"], int(g["bitrate"]))
-        except (can.CanError, OSError, ValueError) as exc:
-            raise ValueError(f"cannot open CAN {g['interface']}:{g['channel']}: {exc}") from exc
-        silent = int(g["silent_cycles"]) or max(2, int(math.ceil(0.02 * self.rate_hz)))
-        self.jb = JointBus(self.bus, self.profile, silent_cycles=silent)
+        self._factory = bus_factory or (lambda iface, ch, br: can.Bus(interface=iface, channel=ch, bitrate=br))
+        self._bus_args = (g["interface"], g["channel"], int(g["bitrate"]))
+        self._silent = int(g["silent_cycles"]) or max(2, int(math.ceil(0.02 * self.rate_hz)))
+        self.bus: can.BusABC | None = None
+        self.jb: JointBus | None = None
         self.enabled = False
         self.fault = ""
         self._handshake: tuple[str, Handshake] | None = None
@@ -152,10 +163,72 @@ class HardwareNode(Node):
         self.chain: ControllerChain | None = None   # set by attach(): the controllers run in this cycle
         self._direct: tuple[Any, Any] | None = None
         self.pacer = Pacer(self.rate_hz)
+        self._thread: threading.Thread | None = None
+        if do_autostart:
+            autostart(self)
+
+    # -- lifecycle ------------------------------------------------------------------------------
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        iface, ch, br = self._bus_args
+        try:
+            self.bus = self._factory(iface, ch, br)
+        except (can.CanError, OSError, ValueError) as exc:
+            self.transition_error = f"cannot open CAN {iface}:{ch}: {exc}"
+            self.get_logger().error(self.transition_error)
+            return FAILURE
+        self.jb = JointBus(self.bus, self.profile, silent_cycles=self._silent)
+        self._stop.clear()
+        self._cycling.clear()
         self._thread = threading.Thread(target=self._loop, name="hardware-cycle", daemon=True)
         self._thread.start()
-        self.get_logger().info(f"hardware ready: {self.profile.name} on {self.bus.channel_info} at "
-                               f"{self.rate_hz:g} Hz (disabled: call ~/enable)")
+        self.get_logger().info(f"hardware configured: {self.profile.name} on {self.bus.channel_info} at "
+                               f"{self.rate_hz:g} Hz (disabled: activate, or call ~/enable)")
+        return SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        ok, msg = self._enable()
+        if not ok:
+            self.transition_error = msg
+            self.get_logger().error(msg)
+            return FAILURE
+        return SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._disable_now()
+        return SUCCESS
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._shut_bus()
+        return SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._shut_bus()
+        return SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        with self._lock:
+            self.enabled = False
+        self._shut_bus()
+        return SUCCESS
+
+    def _shut_bus(self) -> None:
+        """Zero torque and disable on the bus, stop the cycle, close the bus."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+            self._thread = None
+        if self.bus is None:
+            return
+        try:
+            dis = self.profile.handshake.get("disable", ())
+            for fr, fl, v in (dis[0].set if dis else ()):
+                self.jb.set_host_field(fr, fl, v)
+            self.jb.send_cycle(0.0, budget_s=0.01)
+        except can.CanError:
+            pass
+        self.enabled = False
+        self.bus.shutdown()
+        self.bus = None
 
     # -- commands ------------------------------------------------------------------------------
     def _on_cmd(self, msg: JointState) -> None:
@@ -168,6 +241,8 @@ class HardwareNode(Node):
             self.get_logger().warning(f"motor_torque_cmd refused: {exc}", throttle_duration_sec=1.0)
             return
         self.gate.admit(cmd, now)
+        if self.jb is None:
+            return
         # the answer to the newest state goes out at once and applies over this period
         # (as the plant node applies it); the next sync then carries no command
         with self._tx:
@@ -223,15 +298,21 @@ class HardwareNode(Node):
         answered in-process (:class:`~svea_control.runtime.ControllerChain`) and the
         command sent at once, instead of waiting for ``motor_torque_cmd``."""
         self._direct = (impedance, torque)
-        self.chain = ControllerChain(impedance.stage, impedance.signal, torque.stage, torque.signal,
-                                     impedance.schedule.at, 1)
+        if impedance is None:   # split: tau_d by topic from the impedance process
+            self.chain = ControllerChain(torque.tau_d_ext, None, torque.stage, torque.signal, None, 1)
+        else:
+            self.chain = ControllerChain(impedance.stage, impedance.signal, torque.stage, torque.signal,
+                                         impedance.schedule.at, 1)
 
     def start_direct(self) -> None:
         """The cycle thread runs from construction on; with :meth:`attach` it answers itself."""
 
     def _answer_in_process(self, r: JointReading) -> Any:
-        """The chain's answer to ``r``, sent to the joint at once (before anything is published)."""
+        """The chain's answer to ``r``, sent to the joint at once (before anything is published).
+        Without one (split: no tau_d young enough) the next sync applies the command rule."""
         o = self.chain.update(r)
+        if o.tau_m is None:
+            return o
         with self._tx:
             tau = self._command_value(float(o.tau_m[0]))
             if self.jb.send_command(tau, 0.25 * self.T):
@@ -313,11 +394,12 @@ class HardwareNode(Node):
         if reason:
             g.k += 1
             return
-        out, t0 = None, time.perf_counter_ns()
+        out, t0, chain_ns = None, time.perf_counter_ns(), None
         if self.chain is not None:   # composed: answer first, publish after
             out = self._answer_in_process(JointReading(g.k, ns, np.array([v["q"]]), np.array([qdot]),
                                                        np.array([tau_j]), np.array([v["theta"]]),
                                                        np.array([thetadot]), np.array([tau_prev])))
+            chain_ns = time.perf_counter_ns() - t0
         self.pub_motor.publish(self._w_motor.fill(ns, np.array([v["theta"]]), np.array([thetadot]),
                                                   np.array([tau_prev])))
         self.pub_link.publish(self._w_link.fill(ns, np.array([v["q"]]), np.array([qdot]), np.array([tau_j])))
@@ -325,8 +407,10 @@ class HardwareNode(Node):
         g.k += 1
         if out is not None:
             imp, tq = self._direct
-            imp.publish_output(ns, out.q_d, out.tau_d, out.tau_d_dot, t0)
-            tq.publish_command(ns, out.tau_m, t0)
+            if imp is not None:
+                imp.publish_output(ns, out.q_d, out.tau_d, out.tau_d_dot, t0, chain_ns)
+            if out.tau_m is not None:
+                tq.publish_command(ns, out.tau_m, t0, chain_ns)
 
     def _implausible(self, s: JointSample) -> str:
         for k, x in s.values.items():
@@ -356,23 +440,46 @@ class HardwareNode(Node):
             time.sleep(0.005)
         return False, f"{what}: no answer within {timeout:g} s"
 
-    def _srv_enable(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+    def _enable(self) -> tuple[bool, str]:
+        """Run the enable handshake: (success, what happened)."""
+        if self.jb is None:
+            return False, "not enabled: the node is not configured (the bus is closed)"
         if not self._cycling.is_set():  # the handshake's answers arrive only with the cyclic exchange
-            res.success = False
-            res.message = (f"not enabled: the cycle has not started (it waits for {self.min_subscribers} "
+            return False, (f"not enabled: the cycle has not started (it waits for {self.min_subscribers} "
                            f"subscribers of joint_states, {self.pub_link.get_subscription_count()} so far)")
-            return res
         timeout = sum(s.timeout_ms for s in self.profile.handshake["enable"]) * 1e-3 + 0.5
         ok, msg = self._run_handshake("enable", timeout)
-        res.success, res.message = ok, ("enabled after the handshake" if ok else f"not enabled: {msg}")
+        return ok, ("enabled after the handshake" if ok else f"not enabled: {msg}")
+
+    def _disable_now(self) -> str:
+        with self._lock:
+            self.enabled = False
+        if self.jb is None:
+            return "disabled: zero motor torque (the bus is closed)"
+        timeout = sum(s.timeout_ms for s in self.profile.handshake.get("disable", ())) * 1e-3 + 0.5
+        ok, msg = self._run_handshake("disable", timeout)
+        return "disabled: zero motor torque" + ("" if ok else f" ({msg})")
+
+    def _srv_enable(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        state = lifecycle_state(self)
+        if state == "inactive":          # ~/enable is the activate transition here
+            self.transition_error = ""
+            ok = self.trigger_activate() == SUCCESS
+            res.success, res.message = ok, ("enabled after the handshake" if ok else
+                                            self.transition_error or "activation failed")
+            return res
+        if state != "active":
+            res.success, res.message = False, f"not enabled: the node is {state} (configure it first)"
+            return res
+        res.success, res.message = self._enable()   # active: re-enable after a fault
         return res
 
     def _srv_disable(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
-        with self._lock:
-            self.enabled = False
-        timeout = sum(s.timeout_ms for s in self.profile.handshake.get("disable", ())) * 1e-3 + 0.5
-        ok, msg = self._run_handshake("disable", timeout)
-        res.success, res.message = True, "disabled: zero motor torque" + ("" if ok else f" ({msg})")
+        if lifecycle_state(self) == "active":
+            self.trigger_deactivate()
+            res.success, res.message = True, "disabled: zero motor torque (deactivated)"
+            return res
+        res.success, res.message = True, self._disable_now()
         return res
 
     # -- diagnostics --------------------------------------------------------------------------------
@@ -382,15 +489,20 @@ class HardwareNode(Node):
             level, msg = DiagnosticStatus.WARN, "waiting for the joint to answer"
         if self.fault:
             level, msg = DiagnosticStatus.ERROR, f"fault: {self.fault}"
+        elif self.jb is None:
+            level, msg = DiagnosticStatus.WARN, f"{lifecycle_state(self)}: the bus is closed"
         elif self.jb.bus_state != "active":
             level, msg = DiagnosticStatus.WARN, f"bus {self.jb.bus_state}"
-        vals = {"profile": self.profile.name, "t": self.gate.stamp() * 1e-9, "rate_hz": self.rate_hz,
-                "enabled": self.enabled, "fault": self.fault, "bus_state": self.jb.bus_state,
+        bus_state = self.jb.bus_state if self.jb is not None else "closed"
+        vals = {"profile": self.profile.name, "lifecycle": lifecycle_state(self), "t": self.gate.stamp() * 1e-9,
+                "rate_hz": self.rate_hz, "enabled": self.enabled, "fault": self.fault, "bus_state": bus_state,
                 "safe_torque_off": self.gate.sto or not self.enabled,
                 **self.gate.latency.percentiles_named("latency"), **self.gate.timing_counts(), **self.counts,
-                **self._pacer_stats(),
-                **{f"can_{k}": v for k, v in self.jb.counts.as_dict().items()}}
+                **self._pacer_stats(), **self._can_counts()}
         return status(self, level, msg, vals)
+
+    def _can_counts(self) -> dict[str, Any]:
+        return {} if self.jb is None else {f"can_{k}": v for k, v in self.jb.counts.as_dict().items()}
 
     def _pacer_stats(self) -> dict[str, Any]:
         st = self.pacer.stats()
@@ -402,20 +514,11 @@ class HardwareNode(Node):
 
     def close(self) -> None:
         """Zero torque, disable, stop the cycle, close the bus, print the counters."""
-        self._stop.set()
-        self._thread.join(timeout=2.0)
-        try:
-            dis = self.profile.handshake.get("disable", ())
-            for fr, fl, v in (dis[0].set if dis else ()):
-                self.jb.set_host_field(fr, fl, v)
-            self.jb.send_cycle(0.0, budget_s=0.01)
-        except can.CanError:
-            pass
+        counts = self._can_counts()
+        self._shut_bus()
         print_summary(self, {"t": self.gate.stamp() * 1e-9, "fault": self.fault,
                              **self.gate.latency.percentiles_named("latency"), **self.gate.timing_counts(),
-                             **self.counts, **self._pacer_stats(),
-                             **{f"can_{k}": v for k, v in self.jb.counts.as_dict().items()}})
-        self.bus.shutdown()
+                             **self.counts, **self._pacer_stats(), **counts})
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -186,19 +186,20 @@ class ImpedanceControllerNode(ControllerNode):
         return self.publish_output(st.stamp_ns, q_d, tau_d, tau_d_dot, t0)
 
     def publish_output(self, stamp_ns: int, q_d: np.ndarray, tau_d: np.ndarray, tau_d_dot: np.ndarray,
-                       t0_ns: int) -> DesiredTorque:
-        """Publish ``tau_d`` answering ``stamp_ns`` and account for it.  Called by the topic
-        path and by the joint host that runs this node's stage in its own cycle."""
+                       t0_ns: int, compute_ns: int | None = None) -> DesiredTorque:
+        """Publish ``tau_d`` answering ``stamp_ns`` and account for it (compute time: as
+        :meth:`TorqueControllerNode.publish_command`).  Called by the topic path and by
+        the joint host that runs this node's stage in its own cycle."""
         self._last_stamp = stamp_ns
         self._last_msg = self._writer.fill(stamp_ns, q_d, tau_d_dot, tau_d)
         self.pub.publish(self._last_msg)
         self.counts["tau_d"] += 1
         self.rate.tick()
-        self.compute_time.add((time.perf_counter_ns() - t0_ns) * 1e-9)
+        self.compute_time.add(((time.perf_counter_ns() - t0_ns) if compute_ns is None else compute_ns) * 1e-9)
         return DesiredTorque(stamp_ns, tau_d, tau_d_dot, q_d)
 
     # -- services and diagnostics -----------------------------------------------------------------
-    def on_enable(self) -> str:
+    def on_enable_law(self) -> str:
         self.stage.requests.enable(True)
         self.enabled = True
         return "enabled"

@@ -29,7 +29,7 @@ from ..core import ConfigError, ImpedanceGains, make_gravity, make_torque_contro
 from ..core.config import torque_from_params, torque_to_params
 from ..core.guard import check_gains
 from ..core.params import SignalChainParams
-from ..runtime import SignalFrontEnd, TorqueStage, Tuning
+from ..runtime import ExternalTauD, SignalFrontEnd, TorqueStage, Tuning
 from ..timing import LatencyWindow
 from .common import accept, declare, main_for, reject
 from .controller_base import ControllerNode
@@ -83,16 +83,15 @@ class TorqueControllerNode(ControllerNode):
         declare(self, "tau_d_limit", float(10.0 * np.max(self.actuator.tau_m_max)) if np.all(
             np.isfinite(self.actuator.tau_m_max)) else 1e6, "refuse tau_d messages beyond this magnitude [Nm]",
             lo=0.0, read_only=True)
-        declare(self, "start_enabled", True, "answer states with the control law from the start", read_only=True)
         self.declare_common(topics.IMPEDANCE_CONTROLLER, "impedance",
                             "topic: run when state and tau_d messages are in; direct: called in-process by the "
-                            "plant/hardware node it is composed with")
+                            "plant/hardware node it is composed with; split: called in-process, tau_d by topic")
 
         vals = self._values()
         self.gains = torque_from_params(vals, self.actuator)
         self.signal = signal_from_params(vals)
         self.stage = TorqueStage(make_torque_controller(self.actuator, self.gains, make_gravity(self.system.gravity)),
-                                 self.signal.dt, enabled=bool(vals["start_enabled"]))
+                                 self.signal.dt, enabled=False)   # until activated
         self.front = SignalFrontEnd(self.signal, n, self.stage.ctrl.signals)
         self.ctrl = self.stage.ctrl
         self.needs_motor = self.gains.law in ("svea_tc_vs", "sea_tc_vs")
@@ -110,7 +109,7 @@ class TorqueControllerNode(ControllerNode):
         if not self.verdict.accepted:
             raise ConfigError("torque", self.verdict.reason)
 
-        self.enabled = bool(vals["start_enabled"])
+        self.enabled = False
         self.state: LinkState | None = None
         self.motor: MotorState | None = None
         self.tau_d: DesiredTorque | None = None
@@ -126,10 +125,14 @@ class TorqueControllerNode(ControllerNode):
         q = qos.control(bool(vals["qos_reliable"]))
         qp = qos.control_pub(bool(vals["qos_reliable"]))
         self.pub_cmd = self.create_publisher(JointState, topics.MOTOR_TORQUE_CMD, qp)
+        self.tau_d_ext = ExternalTauD(n, self.signal.rate_hz, self.tau_d_max_age)   # split: the cycle reads it
+        if vals["trigger"] not in ("topic", "direct", "split"):
+            raise ConfigError("trigger", f"expected topic, direct or split, got {vals['trigger']!r}")
         if vals["trigger"] == "topic":
             self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, q)
             if self.needs_motor:
                 self.create_subscription(JointState, topics.MOTOR_STATES, self._on_motor, q)
+        if vals["trigger"] in ("topic", "split"):
             self.create_subscription(JointState, topics.TAU_D, self._on_tau_d, q)
         self.start_common()
         self.get_logger().info(f"{self.gains.law} ready: {self.verdict.reason}")
@@ -138,7 +141,7 @@ class TorqueControllerNode(ControllerNode):
     def _values(self, override: Sequence[Parameter] = ()) -> dict[str, Any]:
         names = ("law", "sigma", "L_d", "L_p", "L_i", "P_w", "I_w", "load_comp", "gravity_ff", "rate_hz",
                  "encoder_resolution", "tau_j_resolution", "allow_unsafe_gains", "tau_d_max_age", "peer",
-                 "start_enabled", "joint_names", "qos_reliable", "tau_d_limit", "trigger") + FILTER_KEYS
+                 "joint_names", "qos_reliable", "tau_d_limit", "trigger") + FILTER_KEYS
         v = {k: self.get_parameter(k).value for k in names}
         v.update({p.name: p.value for p in override})
         return v
@@ -207,6 +210,8 @@ class TorqueControllerNode(ControllerNode):
             self.counts["rejected_tau_d"] += 1
             self.get_logger().warning(f"tau_d refused: {exc}", throttle_duration_sec=1.0)
             return
+        td = self.tau_d
+        self.tau_d_ext.offer(td.stamp_ns, td.tau_d, td.tau_d_dot, td.q_d)
         self._try_compute()
 
     def _try_compute(self) -> None:
@@ -238,20 +243,22 @@ class TorqueControllerNode(ControllerNode):
         tau_m = self.stage.update(est, td.tau_d, td.tau_d_dot)
         return self.publish_command(st.stamp_ns, tau_m, t0)
 
-    def publish_command(self, stamp_ns: int, tau_m: np.ndarray, t0_ns: int) -> TorqueCommand:
-        """Publish ``motor_torque_cmd`` answering ``stamp_ns`` and account for it (compute
-        time since ``t0_ns``).  Called by the topic path and by the joint host that runs
-        this node's stage in its own cycle."""
+    def publish_command(self, stamp_ns: int, tau_m: np.ndarray, t0_ns: int, compute_ns: int | None = None
+                        ) -> TorqueCommand:
+        """Publish ``motor_torque_cmd`` answering ``stamp_ns`` and account for it: the
+        compute time is ``compute_ns`` when given (the joint host's cycle measured it),
+        else the time since ``t0_ns`` including this publish.  Called by the topic path and
+        by the joint host that runs this node's stage in its own cycle."""
         self._answered = stamp_ns
         self._last_cmd = self._writer.fill(stamp_ns, effort=tau_m)
         self.pub_cmd.publish(self._last_cmd)
         self.counts["commands"] += 1
         self.rate.tick()
-        self.compute_time.add((time.perf_counter_ns() - t0_ns) * 1e-9)
+        self.compute_time.add(((time.perf_counter_ns() - t0_ns) if compute_ns is None else compute_ns) * 1e-9)
         return TorqueCommand(stamp_ns, tau_m)
 
     # -- services and diagnostics ---------------------------------------------------------------
-    def on_enable(self) -> str:
+    def on_enable_law(self) -> str:
         self.stage.requests.enable(True)   # the cycle resets the integrators if it was disabled
         self.enabled = True
         return "enabled (integrators reset)"
@@ -267,7 +274,16 @@ class TorqueControllerNode(ControllerNode):
 
     def diagnostic_values(self) -> dict[str, Any]:
         g = self.stage.gains   # in force in the cycle (a change waits for its next boundary)
-        return {"law": g.law, "applied_L_p": g.L_p.tolist(), "applied_L_i": g.L_i.tolist()}
+        out = {"law": g.law, "applied_L_p": g.L_p.tolist(), "applied_L_i": g.L_i.tolist()}
+        if self.get_parameter("trigger").value == "split":
+            out.update(self.tau_d_ext.counts, tau_d_age_p99=self.tau_d_ext.age_p99())
+        return out
+
+
+    def close(self) -> None:
+        if self.get_parameter("trigger").value == "split":
+            self.counts.update(self.tau_d_ext.counts, tau_d_age_p99=self.tau_d_ext.age_p99())
+        super().close()
 
 
 def main(args: Sequence[str] | None = None) -> int:

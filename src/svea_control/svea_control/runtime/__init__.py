@@ -11,8 +11,8 @@ from .front_end import SignalFrontEnd
 from .handover import Handover
 from .joint import JointInterface, JointReading
 from .pacer import STALL_S, Pacer
-from .stages import ImpedanceStage, SetpointSchedule, TorqueStage, Tuning
+from .stages import ExternalTauD, ImpedanceStage, SetpointSchedule, TorqueStage, Tuning
 
-__all__ = ["STALL_S", "ChainOutput", "ControlCycle", "ControllerChain", "CycleResult", "Handover",
+__all__ = ["STALL_S", "ChainOutput", "ControlCycle", "ExternalTauD", "ControllerChain", "CycleResult", "Handover",
            "ImpedanceStage", "JointInterface", "JointReading", "Pacer", "SetpointSchedule", "SignalFrontEnd",
            "TorqueStage", "Tuning", "same_impedance_signals"]

@@ -19,7 +19,7 @@ from ..core.params import SignalChainParams
 from ..core.signals import JointEstimate
 from .front_end import SignalFrontEnd
 from .joint import JointReading
-from .stages import ImpedanceStage, TorqueStage
+from .stages import ExternalTauD, ImpedanceStage, TorqueStage
 
 IMPEDANCE_SIGNALS = ("rate_hz", "encoder_resolution", "fc_qdot", "fc_qddot")
 """The signal-chain parameters the impedance law's signals depend on."""
@@ -37,7 +37,7 @@ class ChainOutput:
     q_d: np.ndarray
     tau_d: np.ndarray
     tau_d_dot: np.ndarray
-    tau_m: np.ndarray
+    tau_m: np.ndarray | None    # None: no tau_d young enough (split deployment)
 
 
 class ControllerChain:
@@ -49,10 +49,13 @@ class ControllerChain:
         :class:`~svea_control.runtime.stages.SetpointSchedule`'s ``at``).
     """
 
-    def __init__(self, impedance: ImpedanceStage, impedance_signal: SignalChainParams,
+    def __init__(self, impedance: ImpedanceStage | ExternalTauD, impedance_signal: SignalChainParams | None,
                  torque: TorqueStage, torque_signal: SignalChainParams,
-                 q_d: Callable[[int], np.ndarray], n: int) -> None:
+                 q_d: Callable[[int], np.ndarray] | None, n: int) -> None:
         self.impedance, self.torque, self.q_d = impedance, torque, q_d
+        self.external = isinstance(impedance, ExternalTauD)
+        if self.external:   # split: tau_d comes from another process; only the torque loop's signals here
+            impedance_signal = torque_signal
         self.n = n
         # the torque law's optional signals only; the impedance law reads q, q', q''
         self.front = SignalFrontEnd(torque_signal, n, torque.ctrl.signals)
@@ -86,6 +89,8 @@ class ControllerChain:
 
     def update(self, r: JointReading) -> ChainOutput:
         """One cycle: tuning handed over, signals, (6), the torque law."""
+        if self.external:
+            return self._update_split(r)
         imp, tq = self.impedance, self.torque
         s_t, s_i = tq.begin(), imp.begin()
         if s_t is not None or s_i is not None:
@@ -100,3 +105,17 @@ class ControllerChain:
         tau_d, tau_d_dot = imp.update(est_i, q_d)
         tau_m = tq.update(est, tau_d, tau_d_dot)
         return ChainOutput(est, q_d, tau_d, tau_d_dot, tau_m)
+
+    def _update_split(self, r: JointReading) -> ChainOutput:
+        """The torque loop on a tau_d received from the impedance process (None when too old:
+        the law then does not run, and the caller applies its command rule)."""
+        tq = self.torque
+        s_t = tq.begin()
+        if s_t is not None:
+            self.front.set_params(s_t)
+        est = self.front.update(r.q, r.theta, r.tau_j)
+        ref = self.impedance.at(r.stamp_ns)
+        if ref is None:
+            return ChainOutput(est, self._zero, self._zero, self._zero, None)
+        tau_d, tau_d_dot, q_d = ref
+        return ChainOutput(est, q_d, tau_d, tau_d_dot, tq.update(est, tau_d, tau_d_dot))

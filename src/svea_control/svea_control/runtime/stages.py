@@ -154,6 +154,54 @@ class ImpedanceStage:
         return law.tau_d(est.q, est.qdot, q_d), law.tau_d_dot(est.q, est.qdot, est.qddot)
 
 
+class ExternalTauD:
+    """tau_d computed in another process (the split deployment): the newest received,
+    used by a cycle whose state is at most ``max_age`` cycles newer than the state it
+    answers.  Offered from the executor thread, read by the cycle."""
+
+    def __init__(self, n: int, rate_hz: float, max_age: int) -> None:
+        self.n, self.rate_hz, self.max_age = n, float(rate_hz), int(max_age)
+        self._latest: tuple[int, np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.counts = {"tau_d_used": 0, "tau_d_too_old": 0, "tau_d_missing": 0, "tau_d_ahead": 0}
+        self.ages: list[int] = [0] * (max_age + 2)   # histogram of the ages used; the last bin: too old
+
+    def offer(self, stamp_ns: int, tau_d: np.ndarray, tau_d_dot: np.ndarray, q_d: np.ndarray) -> None:
+        """A validated tau_d message (a newer stamp replaces an older one; an older is ignored)."""
+        cur = self._latest
+        if cur is None or stamp_ns > cur[0]:
+            self._latest = (int(stamp_ns), tau_d, tau_d_dot, q_d)   # one reference swap: atomic under the GIL
+
+    def at(self, stamp_ns: int) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """(tau_d, d tau_d / dt, q_d) to use for the state at ``stamp_ns``, or None."""
+        cur = self._latest
+        if cur is None:
+            self.counts["tau_d_missing"] += 1
+            return None
+        if stamp_ns < cur[0]:   # answers a state this cycle has not read: never applied early
+            self.counts["tau_d_ahead"] += 1
+            return None
+        age = int(round((stamp_ns - cur[0]) * self.rate_hz * 1e-9))
+        if age > self.max_age:
+            self.counts["tau_d_too_old"] += 1
+            self.ages[-1] += 1
+            return None
+        self.counts["tau_d_used"] += 1
+        self.ages[age] += 1
+        return cur[1], cur[2], cur[3]
+
+    def age_p99(self) -> float:
+        """99th percentile of the ages used [cycles] (too-old counted above max_age)."""
+        total = sum(self.ages)
+        if not total:
+            return float("nan")
+        acc = 0
+        for a, c in enumerate(self.ages):
+            acc += c
+            if acc >= 0.99 * total:
+                return float(a)
+        return float(len(self.ages) - 1)
+
+
 class SetpointSchedule:
     """Timed q_d set-points: each applies from its stamp on (in arrival order for equal
     stamps).  Added from any thread, read by the cycle."""

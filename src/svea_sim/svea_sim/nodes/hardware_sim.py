@@ -6,7 +6,7 @@ scenario's timed ``tau_ext`` like the plant node does.
 
 ``hardware_sim --composed --ros-args ...`` also hosts both controllers and runs them
 in the hardware node's cycle, as ``control_node`` with ``joint: can`` does on the
-robot."""
+robot; ``--split`` the torque loop only (tau_d by topic from the impedance process)."""
 
 from __future__ import annotations
 
@@ -23,9 +23,10 @@ from sensor_msgs.msg import JointState
 from svea_control.core.config import load_system, resolve_config
 from svea_control.core.scenario import cycle_stamp_ns
 from svea_control.nodes.common import declare, init, spin_nodes
-from svea_control.nodes.control_node import DIRECT
+from svea_control.nodes.control_node import DIRECT, SPLIT
 from svea_control.nodes.hardware import HardwareNode
 from svea_control.nodes.impedance_controller import ImpedanceControllerNode
+from svea_control.nodes.lifecycle import autostart, bring_up
 from svea_control.nodes.torque_controller import TorqueControllerNode
 from svea_control.rt import RealtimeError, apply_realtime
 from svea_msgs_py import qos, topics
@@ -118,14 +119,27 @@ def main(args: Sequence[str] | None = None) -> int:
     sys.setswitchinterval(1e-4)
     channel = f"svea-virtual-joint-{os.getpid()}"
     argv = list(sys.argv if args is None else args)
-    composed = "--composed" in argv[: argv.index("--ros-args") if "--ros-args" in argv else len(argv)]
+    own = argv[: argv.index("--ros-args") if "--ros-args" in argv else len(argv)]
+    composed, split = "--composed" in own, "--split" in own
     controllers: list[Node] = []
     try:
-        hw = HardwareNode(bus_factory=lambda iface, ch, br: can.Bus(interface="virtual", channel=channel))
-        if composed:
+        factory = lambda iface, ch, br: can.Bus(interface="virtual", channel=channel)  # noqa: E731
+        if composed:   # as control_node does: this process drives the hosted nodes' lifecycle
+            hw = HardwareNode(bus_factory=factory, parameter_overrides=DIRECT)
             controllers = [TorqueControllerNode(parameter_overrides=DIRECT),
                            ImpedanceControllerNode(parameter_overrides=DIRECT)]
             hw.attach(controllers[1], controllers[0])
+            for c in controllers:
+                bring_up(c)
+            autostart(hw)
+        elif split:
+            hw = HardwareNode(bus_factory=factory, parameter_overrides=DIRECT)
+            controllers = [TorqueControllerNode(parameter_overrides=SPLIT)]
+            hw.attach(None, controllers[0])
+            bring_up(controllers[0])
+            autostart(hw)
+        else:
+            hw = HardwareNode(bus_factory=factory)
         vj = VirtualJointNode(channel, hw)
     except Exception as exc:  # noqa: BLE001 - a bad parameter ends the process with its reason
         print(f"error: {exc}", file=sys.stderr)

@@ -41,7 +41,7 @@ from typing import Any, Sequence
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -51,6 +51,7 @@ from svea_control.core.config import resolve_config, system_from_dict
 from svea_control.core.config import load_yaml
 from svea_control.nodes.common import declare, diagnostics_msg, main_for, print_summary, status
 from svea_control.nodes.command_gate import CommandGate
+from svea_control.nodes.lifecycle import SUCCESS, ManagedNode, bring_up, declare_autostart, lifecycle_state
 from svea_control.rt import RealtimeError
 from svea_control.runtime import ControlCycle, ControllerChain, JointReading, Pacer
 from svea_msgs_py import qos, topics
@@ -94,13 +95,21 @@ def _as_param(v: Any) -> Any:
     return v
 
 
-class PlantNode(Node):
-    """The simulated plant (see module docstring)."""
+class PlantNode(ManagedNode):
+    """The simulated plant (see module docstring).
+
+    Lifecycle: *configure* has nothing to open (the plant is built from its parameters
+    at construction); the first *activate* starts the cycle (realtime thread, lockstep
+    timer, or the composed cycle), a later one clears safe torque off; *deactivate*
+    commands zero torque while the plant time runs on, as a real joint's would;
+    *cleanup* stops the cycle.
+    """
 
     def __init__(self, **kwargs: Any) -> None:
         kwargs.setdefault("namespace", topics.NAMESPACE)
         super().__init__(topics.PLANT, **kwargs)
         declare(self, "executor", "events", "executor: events or single", read_only=True)
+        autostart = declare_autostart(self)
         sys_file = declare(self, "system_file", "table2_svea", "system YAML (path or name under config/systems)",
                            read_only=True)
         raw = load_yaml(resolve_config(sys_file, "systems"))
@@ -213,16 +222,66 @@ class PlantNode(Node):
         self._started = False
         self._direct: tuple[Any, Any] | None = None
         self.pacer: Pacer | None = None
-        if self.get_parameter("trigger").value == "direct":
-            pass  # the composing process calls attach() and start_direct()
+        self._direct_trigger = self.get_parameter("trigger").value == "direct"
+        self._lockstep_timer = None
+        self.transition_error = ""
+        self.sto = True                     # inactive until activated: zero torque
+        self.get_logger().info(f"plant ready: {self.mode} at {self.rate_hz:g} Hz, {self.substeps} RK4 sub-steps")
+        if autostart:
+            bring_up(self)
+
+    # -- lifecycle -------------------------------------------------------------------------------
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.sto = False
+        self._last_good_k = self.k
+        if self._thread is None and self._lockstep_timer is None:
+            self._start_cycle()
+        self._wait_start = time.monotonic()
+        return SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.sto = True
+        return SUCCESS
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._stop_cycle()
+        return SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.sto = True
+        return SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.sto = True
+        return SUCCESS
+
+    def _start_cycle(self) -> None:
+        self._stop.clear()
+        if self._direct_trigger:
+            if self._direct is None:
+                raise RuntimeError("trigger: direct, but no controllers attached (run it in control_node)")
+            self._thread = threading.Thread(target=self._direct_loop, name="plant-direct", daemon=True)
+            self._thread.start()
         elif self.mode == "lockstep":
             self._wait_start = time.monotonic()
-            self.create_timer(0.05, self._lockstep_watchdog)
+            self._lockstep_timer = self.create_timer(0.05, self._lockstep_watchdog)
             self._lockstep_watchdog()
         else:
             self._thread = threading.Thread(target=self._realtime_loop, name="plant-rt", daemon=True)
             self._thread.start()
-        self.get_logger().info(f"plant ready: {self.mode} at {self.rate_hz:g} Hz, {self.substeps} RK4 sub-steps")
+
+    def _stop_cycle(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+            self._thread = None
+        if self._lockstep_timer is not None:
+            self.destroy_timer(self._lockstep_timer)
+            self._lockstep_timer = None
+        self.sto = True
 
     # -- inputs ---------------------------------------------------------------------------------
     def _add_tau_ext(self, ns: int, value: np.ndarray) -> None:
@@ -367,33 +426,44 @@ class PlantNode(Node):
         (:class:`~svea_control.runtime.ControlCycle`: this plant read, the controller
         nodes' stages, this plant written) and publishes the state, tau_d and the
         command through the nodes' publishers; parameters, services and diagnostics stay
-        with the nodes.  Replaces the topic path; call before :meth:`start_direct`."""
+        with the nodes.  Replaces the topic path; call before activating."""
         self._direct = (impedance, torque)
-        self.chain = ControllerChain(impedance.stage, impedance.signal, torque.stage, torque.signal,
-                                     impedance.schedule.at, self.n)
-        self.cycle = ControlCycle(self.joint, self.chain)
+        if impedance is None:   # split: tau_d by topic from the impedance process
+            self.chain = ControllerChain(torque.tau_d_ext, None, torque.stage, torque.signal, None, self.n)
+        else:
+            self.chain = ControllerChain(impedance.stage, impedance.signal, torque.stage, torque.signal,
+                                         impedance.schedule.at, self.n)
+        # without a young enough tau_d (split) the last command is held max_command_age cycles,
+        # and watchdog_cycles without one latch safe torque off, as for commands by topic
+        self.cycle = ControlCycle(self.joint, self.chain, max_hold=self.max_age, watchdog_cycles=self.watchdog_cycles)
 
-    def start_direct(self) -> None:
-        """Run the attached loop in a thread (lockstep: as fast as possible; realtime: paced)."""
-        self._stop.clear()
-        self._thread = threading.Thread(target=self._direct_loop, name="plant-direct", daemon=True)
-        self._thread.start()
 
     def _direct_cycle(self) -> None:
         imp, tq = self._direct
-        self.cycle.sto = self.sto
-        res = self.cycle.step()
+        cyc = self.cycle
+        cyc.sto = self.sto
+        trips = cyc.counts["watchdog_trips"]
+        res = cyc.step()
         t0 = res.read_ns
         self._advanced()
-        self.latency.add((res.command_ns - t0) * 1e-9)   # state in -> command ready
-        self.counts["answers"] += 1
-        self.standby = False
         r, o = res.reading, res.out
         self.gate.published(r.stamp_ns)
+        if cyc.counts["watchdog_trips"] > trips:
+            self.sto = True
+            self.counts["watchdog_trips"] += 1
+            self.get_logger().error(f"watchdog: no tau_d young enough for {self.watchdog_cycles} cycles: "
+                                    "safe torque off (call ~/enable to resume)")
+        if o.tau_m is not None:
+            self.latency.add((res.command_ns - t0) * 1e-9)   # state in -> command ready
+            self.counts["answers"] += 1
+            self.standby = False
         if r.k % self.publish_every == 0:
             self._publish_reading(r)
-            imp.publish_output(r.stamp_ns, o.q_d, o.tau_d, o.tau_d_dot, t0)
-            tq.publish_command(r.stamp_ns, o.tau_m, t0)
+            chain_ns = res.command_ns - t0   # the whole chain, both laws (one signal chain)
+            if imp is not None:
+                imp.publish_output(r.stamp_ns, o.q_d, o.tau_d, o.tau_d_dot, t0, chain_ns)
+            if o.tau_m is not None:
+                tq.publish_command(r.stamp_ns, o.tau_m, t0, chain_ns)
 
     def _direct_loop(self) -> None:
         realtime = self.mode == "realtime"
@@ -465,6 +535,11 @@ class PlantNode(Node):
 
     # -- services / diagnostics ------------------------------------------------------------------------
     def _srv_enable(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        if lifecycle_state(self) != "active":
+            res.success, res.message = False, f"not enabled: the plant is {lifecycle_state(self)} (activate it first)"
+            return res
+        if self._direct is not None:
+            self.cycle.sto = False
         self.sto = False
         self._last_good_k = self.k
         self._wait_start = time.monotonic()
@@ -484,7 +559,8 @@ class PlantNode(Node):
             msg = "standby: waiting for the first command"
         elif self.finished:
             msg = "finished"
-        vals = {"mode": self.mode, "t": self.stamp() * 1e-9, "rate_hz": self.rate_hz, "safe_torque_off": self.sto,
+        vals = {"mode": self.mode, "lifecycle": lifecycle_state(self), "t": self.stamp() * 1e-9,
+                "rate_hz": self.rate_hz, "safe_torque_off": self.sto,
                 **self.latency.percentiles_named("latency"), **self.timing_counts()}
         return status(self, level, msg, vals)
 
