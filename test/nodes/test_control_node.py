@@ -65,3 +65,22 @@ def test_an_unknown_joint_is_refused_naming_the_installed_ones(tmp_path, ros_env
                           str(p)], capture_output=True, text=True, timeout=60, env=ros_env)
     assert out.returncode == 2, out.stderr
     assert "robot42" in out.stderr and "can" in out.stderr and "sim" in out.stderr, out.stderr
+
+
+def test_split_deployment_runs_the_torque_loop_on_tau_d_by_topic(domain, tmp_path):
+    """svea-bringup --deployment split: joint + torque loop in control_node, the impedance
+    node in its own process; the torque loop ran on the tau_d it received."""
+    import svea_sim.bringup as bringup
+
+    out = tmp_path / "split"
+    s = bringup.run(RunConfig(mode="realtime", rate_hz=1000.0, controller="sim_svea_tc_df_1khz", duration=2.0,
+                              out=out, deployment="split", record=False, timeout=120.0,
+                              extra={"plant": {"watchdog_cycles": 400}}),
+                    log=lambda *_: None)
+    logs = "\n".join(f"--- {p.name}\n{p.read_text()[-2000:]}" for p in sorted(out.glob("*.log")))
+    assert s["completed"] and s["clean_shutdown"], (s["exit_codes"], logs)
+    assert set(s["exit_codes"]) == {"stack", "impedance_controller", "recorder"}
+    tq = s["nodes"]["/svea/torque_controller"]
+    assert tq["tau_d_used"] > 500 and tq["commands"] == tq["tau_d_used"], tq
+    imp = s["nodes"]["/svea/impedance_controller"]
+    assert imp["tau_d"] > 500, imp

@@ -132,8 +132,9 @@ def node_parameters(cfg: RunConfig, managed: bool = False) -> dict[str, dict[str
     for d in (plant, torque, imp):
         d["autostart"] = not managed
     if cfg.hardware:
-        if lock:
-            raise ConfigError("--hardware", "the CAN path runs in realtime")
+        if lock and cfg.deployment != "composed":
+            raise ConfigError("--hardware", "the CAN path in lockstep runs composed (the controllers in the "
+                                            "hardware node's cycle): --deployment composed")
         out.pop(f"{ns}/plant")
         out[f"{ns}/hardware"] = {k: plant[k] for k in ("system_file", "executor", "rate_hz", "min_subscribers",
                                                         "autostart")
@@ -141,6 +142,9 @@ def node_parameters(cfg: RunConfig, managed: bool = False) -> dict[str, dict[str
                                                    **{k: plant[k] for k in ("rt_priority", "cpu_affinity")
                                                       if k in plant}}
         out[f"{ns}/virtual_joint"] = {"q0": float(scen.q0[0])}
+        if lock:   # the virtual joint answers each sync with no clock; it applies the scenario's tau_ext
+            out[f"{ns}/hardware"].update(mode="lockstep", duration=float(duration))
+            out[f"{ns}/virtual_joint"]["scenario_file"] = scnp
     if cfg.mcap:
         out[f"{ns}/recorder"] = {"output": str(cfg.out / MCAP_NAME), "scenario_file": scnp, "executor": cfg.executor}
     for node, extra in cfg.extra.items():

@@ -53,7 +53,7 @@ class VirtualJoint:
     def __init__(self, bus: can.BusABC, profile: CanProfile, actuator: ActuatorParams, plant: PlantParams,
                  rate_hz: float, q0: float = 0.0, substeps: int | None = None,
                  faults: FaultInjection | None = None, clock: Callable[[], float] = time.monotonic,
-                 encoder_resolution: float = 0.0) -> None:
+                 encoder_resolution: float = 0.0, lockstep: bool = False) -> None:
         if actuator.n != 1:
             raise ValueError("a virtual joint is one joint (actuator.n must be 1)")
         self.bus, self.profile, self.clock = bus, profile, clock
@@ -74,6 +74,13 @@ class VirtualJoint:
         self.counter = 0
         self.enabled = False
         self.syncs = 0
+        self.periods = 0          # control periods integrated
+        # lockstep: a period is integrated only when its command arrives (a sync alone is
+        # answered with the unchanged state), and tau_ext is indexed by the periods
+        # integrated: the run does not depend on how many syncs the host sent meanwhile
+        self.lockstep = bool(lockstep)
+        if self.lockstep and profile.sync_frame is None:
+            raise ValueError(f"lockstep needs a profile with a sync frame ({profile.name} has none)")
         self.sent = 0
         self._advanced = False
         self._started = False
@@ -169,14 +176,17 @@ class VirtualJoint:
         if self._advanced or not self._started:
             return
         if self.tau_ext_at is not None:
-            self.tau_ext = float(self.tau_ext_at(self.syncs - 1))
+            self.tau_ext = float(self.tau_ext_at(self.periods if self.lockstep else self.syncs - 1))
         self._advance()
         self._advanced = True
+        self.periods += 1
 
     def _on_sync(self) -> None:
         # normally already advanced when the period's command arrived (so the answer
         # to the sync goes out at once); a period without a command holds the last one
-        self._advance_period()
+        # (lockstep: a period without a command is not integrated)
+        if not self.lockstep:
+            self._advance_period()
         self._advanced = False
         self._started = True
         self.syncs += 1

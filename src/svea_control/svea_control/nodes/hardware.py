@@ -85,6 +85,13 @@ class HardwareNode(ManagedNode):
             "system_file": declare(self, "system_file", "table2_svea", "system YAML: the actuator limits",
                                    read_only=True),
             "rate_hz": declare(self, "rate_hz", 3000.0, "cycle rate [Hz]", lo=1.0, hi=10000.0, read_only=True),
+            "mode": declare(self, "mode", "realtime", "realtime: paced at rate_hz; lockstep (tests, composed only): "
+                            "each cycle waits for the joint's complete state, and the plant time advances only "
+                            "while the joint and the hosted controllers are enabled", read_only=True),
+            "lockstep_timeout": declare(self, "lockstep_timeout", 2.0, "lockstep: wall seconds to wait for a "
+                                        "state before the cycle counts it missing", lo=0.001, read_only=True),
+            "duration": declare(self, "duration", 0.0, "lockstep: stop advancing after this plant time [s] "
+                                "(0: run until stopped)", lo=0.0, read_only=True),
             "rx_budget": declare(self, "rx_budget", 0.6, "fraction of the period to wait for the state frames",
                                  lo=0.05, hi=0.95, read_only=True),
             "watchdog_cycles": declare(self, "watchdog_cycles", 0, "cycles without an acceptable command before "
@@ -121,6 +128,13 @@ class HardwareNode(ManagedNode):
                              f"({self.profile.name})")
         self.rate_hz = float(g["rate_hz"])
         self.T = 1.0 / self.rate_hz
+        if g["mode"] not in ("realtime", "lockstep"):
+            raise ValueError(f"mode: expected realtime or lockstep, got {g['mode']!r}")
+        self.lockstep = g["mode"] == "lockstep"
+        if self.lockstep and self.profile.sync_frame is None:
+            raise ValueError(f"mode lockstep needs a profile with a sync frame ({self.profile.name} has none)")
+        self.lockstep_timeout = float(g["lockstep_timeout"])
+        self.duration_ns = int(round(float(g["duration"]) * 1e9))
         self.rx_budget = float(g["rx_budget"])
         self.max_step = float(g["max_step"])
         self.tau_j_limit = float(g["tau_j_limit"]) or 3.0 * float(self.actuator.tau_m_max[0])
@@ -336,6 +350,10 @@ class HardwareNode(ManagedNode):
             self._cycling.set()
             pacer.t_next = time.monotonic()
             while not self._stop.is_set():
+                if self.lockstep:   # no clock: the next cycle as soon as this one is done
+                    if not self._cycle(time.monotonic()):
+                        time.sleep(0.0005)   # idle (handshake, or nothing enabled yet)
+                    continue
                 if pacer.wait() > self.T:
                     self.gate.counts["overruns"] += 1
                 self._cycle(pacer.t_next)
@@ -347,7 +365,20 @@ class HardwareNode(ManagedNode):
         finally:
             pacer.stop()
 
-    def _cycle(self, t_tick: float) -> None:
+    def _ready(self) -> bool:
+        """Lockstep: the plant time advances only while the joint and the hosted
+        controllers are enabled (and before ``duration``)."""
+        if not self.enabled or self.fault or self.gate.sto:
+            return False
+        if self.duration_ns and self.gate.stamp() >= self.duration_ns:
+            return False
+        if self._direct is not None:
+            imp, tq = self._direct
+            return bool(tq.enabled and (imp is None or imp.enabled))
+        return True
+
+    def _cycle(self, t_tick: float) -> bool:
+        """One cycle; False when it did not advance (lockstep idle)."""
         g = self.gate
         with self._lock:
             tau = g.select(g.k - 1)  # cycle k's state is yet to come: the newest published is k - 1
@@ -355,15 +386,21 @@ class HardwareNode(ManagedNode):
                 self._set_fault(f"watchdog: no acceptable command for {g.watchdog_cycles} cycles")
             with self._tx:
                 tau_prev = self._applied  # what the joint held over the period this sync ends
-                if self._sent_for == self._last_ns and self._last_ns >= 0 and not g.sto and not self.fault:
-                    sent = None          # the answer to the last state already went out
+                if self.lockstep or (self._sent_for == self._last_ns and self._last_ns >= 0 and not g.sto
+                                     and not self.fault):
+                    sent = None          # the answer to the last state already went out (lockstep: always)
                 else:                    # late, missing, or stopped: the command rule's choice, now
                     sent = self._command_value(None if tau is None else float(tau[0]))
                     self._applied = sent
                     self.counts["sent_at_sync"] += 1
                 self.jb.send_cycle(sent, budget_s=0.25 * self.T)
-            sample = self.jb.receive_state(t_tick + self.rx_budget * self.T)
+            deadline = time.monotonic() + self.lockstep_timeout if self.lockstep else t_tick + self.rx_budget * self.T
+            sample = self.jb.receive_state(deadline)
             self._step_handshake(sample)
+            if self.lockstep and not self._ready():
+                self._seen_joint = self._seen_joint or sample is not None
+                self.counts["idle"] = self.counts.get("idle", 0) + 1
+                return False
             g.counts["cycles"] += 1
             if sample is None:
                 self.counts["no_state"] += 1
@@ -371,7 +408,7 @@ class HardwareNode(ManagedNode):
                 if why:
                     self._set_fault(f"joint silent: {why}")
                 g.k += 1
-                return
+                return True
             self._seen_joint = True
             why = self.jb.silent()
             if why:
@@ -393,7 +430,7 @@ class HardwareNode(ManagedNode):
                 self._last_ns = ns
         if reason:
             g.k += 1
-            return
+            return True
         out, t0, chain_ns = None, time.perf_counter_ns(), None
         if self.chain is not None:   # composed: answer first, publish after
             out = self._answer_in_process(JointReading(g.k, ns, np.array([v["q"]]), np.array([qdot]),
@@ -411,6 +448,7 @@ class HardwareNode(ManagedNode):
                 imp.publish_output(ns, out.q_d, out.tau_d, out.tau_d_dot, t0, chain_ns)
             if out.tau_m is not None:
                 tq.publish_command(ns, out.tau_m, t0, chain_ns)
+        return True
 
     def _implausible(self, s: JointSample) -> str:
         for k, x in s.values.items():

@@ -21,7 +21,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from svea_control.core.config import load_system, resolve_config
-from svea_control.core.scenario import cycle_stamp_ns
+from svea_control.core.scenario import cycle_stamp_ns, load_scenario
 from svea_control.nodes.common import declare, init, spin_nodes
 from svea_control.nodes.control_node import DIRECT, SPLIT
 from svea_control.nodes.hardware import HardwareNode
@@ -45,12 +45,16 @@ class VirtualJointNode(Node):
         q0 = declare(self, "q0", 0.0, "initial link position [rad] (at rest)", read_only=True)
         res = declare(self, "encoder_resolution", 0.0, "encoder quantisation [rad] (before the frame's own)",
                       lo=0.0, read_only=True)
+        scen_file = declare(self, "scenario_file", "", "optional scenario YAML: its tau_ext schedule (as the "
+                            "plant node applies it)", read_only=True)
         sys_file = hardware.get_parameter("system_file").value
         system = load_system(resolve_config(sys_file, "systems"))
         self.rate_hz = hardware.rate_hz
         self.bus = can.Bus(interface="virtual", channel=channel)
+        # lockstep with the hardware node: a period is integrated when its command arrives
         self.joint = VirtualJoint(self.bus, hardware.profile, system.actuator, PlantParams.from_dict(system.plant, 1),
-                                  self.rate_hz, q0=float(q0), faults=FaultInjection(), encoder_resolution=float(res))
+                                  self.rate_hz, q0=float(q0), faults=FaultInjection(), encoder_resolution=float(res),
+                                  lockstep=hardware.lockstep)
         # fault injection, settable at runtime (ros2 param set /svea/virtual_joint silent true)
         for name, default, desc in (("silent", False, "stop answering"), ("fault", False, "raise the device fault"),
                                     ("drop_rate", 0.0, "fraction of state frames dropped"),
@@ -62,6 +66,11 @@ class VirtualJointNode(Node):
         self.add_on_set_parameters_callback(self._on_params)
         self._events: list[tuple[int, int, float]] = []
         self._n = 0
+        if scen_file:
+            scen = load_scenario(resolve_config(scen_file, "scenarios"), 1)
+            for ns, val in scen.tau_ext_events():
+                self._n += 1
+                bisect.insort(self._events, (int(ns), self._n, float(val[0])))
         self.joint.tau_ext_at = self._tau_ext_at
         self.create_subscription(JointState, topics.TAU_EXT, self._on_tau_ext, qos.SETPOINT)
         prio = int(declare(self, "rt_priority", 0, "SCHED_FIFO priority of the joint's thread (0: default)", lo=0,
