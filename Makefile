@@ -4,7 +4,7 @@
 #   make test    venv + deps + our packages, then pytest on test/
 #   make demo    the ROS graph runs the main scenario, then the offline comparison (runs/demo)
 #   make build   colcon build of src/ into build/ install/ log/
-#   make bench   bench/sweep_speed.py, loop_latency.py, recorder_throughput.py
+#   make bench   bench/*.py, then bench/report.py writes bench/README.md from the results
 #   make clean   remove build/ install/ log/ runs/ and the stamps (keeps .venv)
 
 PYTHON ?= python3
@@ -86,8 +86,10 @@ build: $(VENV)/.deps-stamp
 
 bench: bootstrap
 	$(VPY) bench/sweep_speed.py
+	$(VPY) bench/cycle_cost.py
 	$(VPY) bench/loop_latency.py
 	$(VPY) bench/recorder_throughput.py
+	$(VPY) bench/report.py
 
 clean:
 	rm -rf build install log runs $(VENV)/.deps-stamp $(VENV)/.pkgs-stamp

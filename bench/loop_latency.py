@@ -14,6 +14,11 @@ Deployments (svea-bringup ``--deployment``):
   process, one cycle; ``composed_fifo`` the same with the cycle thread on SCHED_FIFO 80;
 * ``composed_hardware`` -- the CAN hardware node with both controllers in its cycle and
   the virtual joint on python-can's virtual bus, one process (``hardware_sim --composed``);
+* ``composed_hardware_process`` -- ``control_node`` (joint: can) with the virtual joint in a
+  process of its own over python-can's udp_multicast, as the joint is another device on
+  the robot; the bring-up runs inside ``unshare -n`` (loopback only);
+* ``split`` -- the plant and the torque loop in one cycle, the impedance node in its own
+  process (tau_d by topic);
 * ``separate`` -- plant, torque and impedance nodes in three processes over DDS.
 
 Per row: late and missing fractions (the joint node's accounting), cycle wake-up
@@ -29,6 +34,7 @@ import argparse
 import json
 import os
 import platform
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -45,7 +51,10 @@ CONTROLLER = {500.0: "sim_svea_tc_df_500hz", 1000.0: "sim_svea_tc_df_1khz", 3000
 DEPLOYMENTS = {"composed": dict(deployment="composed"),
                "composed_fifo": dict(deployment="composed", rt_priority=80),
                "composed_hardware": dict(deployment="composed", hardware=True),
+               "composed_hardware_process": dict(deployment="composed", hardware=True, joint_process=True),
+               "split": dict(deployment="split"),
                "separate": dict(deployment="separate")}
+NETNS = "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && exec \"$@\""
 JOINT = {False: "/svea/plant", True: "/svea/hardware"}
 KEYS = ("cycles", "late_fraction", "missing_fraction", "jitter_p50_us", "jitter_p99_us", "jitter_p999_us",
         "jitter_max_us", "latency_p50_us", "latency_p99_us", "latency_max_us", "stalls_over_5ms",
@@ -54,12 +63,24 @@ KEYS = ("cycles", "late_fraction", "missing_fraction", "jitter_p50_us", "jitter_
 
 def one(rate: float, dep: str, seconds: float, out: Path) -> dict:
     spec = DEPLOYMENTS[dep]
-    cfg = RunConfig(mode="realtime", rate_hz=rate, controller=CONTROLLER[rate], duration=seconds, record=False,
-                    mcap=False, out=out / f"{dep}_{int(rate)}", **spec)
-    s = run(cfg, log=lambda *_: None)
+    where = out / f"{dep}_{int(rate)}"
+    if spec.get("joint_process"):   # udp_multicast binds every interface: only in a private network namespace
+        cmd = ["unshare", "-n", "sh", "-c", NETNS, "sh", sys.executable, "-m", "svea_sim.bringup", "--hardware",
+               "--joint-process", "--rate", str(rate), "--controller", CONTROLLER[rate], "--duration", str(seconds),
+               "--no-record", "--no-mcap", "--out", str(where)]
+        subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=dict(os.environ))
+        s = json.loads((where / "summary.json").read_text())
+    else:
+        cfg = RunConfig(mode="realtime", rate_hz=rate, controller=CONTROLLER[rate], duration=seconds, record=False,
+                        mcap=False, out=where, **spec)
+        s = run(cfg, log=lambda *_: None)
     p = s.get("nodes", {}).get(JOINT[bool(spec.get("hardware"))], {})
-    return {"deployment": dep, "rate_hz": rate, "completed": s["completed"], "clean_shutdown": s["clean_shutdown"],
-            **{k: p.get(k) for k in KEYS}, "cpu_percent": s["cpu_percent"]}
+    row = {"deployment": dep, "rate_hz": rate, "completed": s["completed"], "clean_shutdown": s["clean_shutdown"],
+           **{k: p.get(k) for k in KEYS}, "cpu_percent": s["cpu_percent"]}
+    tq = s.get("nodes", {}).get("/svea/torque_controller", {})
+    if dep == "split":
+        row["tau_d_age_p99_cycles"] = tq.get("tau_d_age_p99")
+    return row
 
 
 def fmt(v, scale=1.0, digits=0):
@@ -80,7 +101,9 @@ def table(rows: list[dict], floor: list[dict]) -> str:
                          f"{fmt(f['jitter_max_us'])} | | {f['stalls_over_5ms']} | {fmt(f['cpu_percent'])} % |")
     for r in rows:
         cpu = ", ".join(f"{k} {v:.0f} %" for k, v in r["cpu_percent"].items() if v is not None)
-        lines.append(f"| {r['rate_hz']:g} Hz | {r['deployment']} | {fmt(r['late_fraction'], 100, 2)} % | "
+        name = r["deployment"] + (f" (tau_d age p99 {fmt(r.get('tau_d_age_p99_cycles'))} cycles)"
+                                  if r["deployment"] == "split" else "")
+        lines.append(f"| {r['rate_hz']:g} Hz | {name} | {fmt(r['late_fraction'], 100, 2)} % | "
                      f"{fmt(r['missing_fraction'], 100, 2)} % | {fmt(r['jitter_p50_us'])} / {fmt(r['jitter_p99_us'])} / "
                      f"{fmt(r['jitter_p999_us'])} / {fmt(r['jitter_max_us'])} | {fmt(r['latency_p50_us'])} / "
                      f"{fmt(r['latency_p99_us'])} | {fmt(r['stalls_over_5ms'])} | {cpu} |")

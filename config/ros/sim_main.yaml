@@ -1,10 +1,16 @@
-# ROS params file for the simulated stack running the main scenario (Sec. V-B):
+# ROS params file for the simulated stack running the main scenario (Sec. V-B), in one
+# process (the composed deployment: the plant and both controllers in one cycle):
+#   ros2 run svea_control control_node --ros-args --params-file config/ros/sim_main.yaml
+# or as separate processes:
 #   ros2 run svea_sim plant --ros-args --params-file config/ros/sim_main.yaml
 #   ros2 run svea_control torque_controller --ros-args --params-file config/ros/sim_main.yaml
 #   ros2 run svea_control impedance_controller --ros-args --params-file config/ros/sim_main.yaml
 #   ros2 run svea_control scenario_driver --ros-args -p scenario_file:=main
 # Config names resolve under share/svea_control/config (or the repository's config/).
 # svea-bringup writes the same kind of file (runs/*/params.yaml) for each run.
+/svea/control_node:
+  ros__parameters:
+    joint: sim              # the simulated plant (svea_sim); can: the CAN hardware node
 /svea/plant:
   ros__parameters:
     system_file: table2_svea

@@ -158,6 +158,25 @@ def controller_at_rate(tmp_path: Path, rate_hz: float, name: str = "sim_svea_tc_
     return p
 
 
+SHORT_SCENARIO = """\
+name: short_main
+description: q_d step, a push, a step into the end stop (the main scenario, shortened)
+duration: {duration}
+q0: 0.0
+q_d:
+  - {{t: 0.0, value: -0.2}}
+  - {{t: 0.8, value: 0.2}}
+tau_ext:
+  - {{start: 0.3, end: 0.5, value: 10.0}}
+"""
+
+
+def short_scenario(path: Path, duration: float = 1.2) -> Path:
+    """The main scenario's events in ``duration`` seconds, written to ``path``."""
+    path.write_text(SHORT_SCENARIO.format(duration=duration))
+    return path
+
+
 def write_params(path: Path, params: dict[str, dict[str, Any]]) -> Path:
     path.write_text(yaml.safe_dump(params, sort_keys=False))
     return path

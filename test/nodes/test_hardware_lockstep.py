@@ -17,24 +17,11 @@ import svea_sim.bringup as bringup
 from svea_sim.bringup import RunConfig
 from svea_sim.runner import load_setup
 
-SCENARIO = """\
-name: lockstep_can
-description: q_d step, a push, a step into the end stop (shortened main scenario)
-duration: 1.2
-q0: 0.0
-q_d:
-  - {t: 0.0, value: -0.2}
-  - {t: 0.8, value: 0.2}
-tau_ext:
-  - {start: 0.3, end: 0.5, value: 10.0}
-"""
-
+from graph_util import short_scenario
 
 @pytest.fixture
 def scenario_file(tmp_path: Path) -> Path:
-    p = tmp_path / "scenario.yaml"
-    p.write_text(SCENARIO)
-    return p
+    return short_scenario(tmp_path / "scenario.yaml")
 
 
 def can_run(tmp_path: Path, scenario: Path, name: str) -> tuple[dict, dict]:

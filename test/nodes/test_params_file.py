@@ -19,3 +19,21 @@ def test_shipped_params_file_starts_every_node(procs, repo_root):
     assert all(p.alive() for p in started), procs.describe()
     codes = procs.stop(started)
     assert codes == {name: 0 for name in MODULES}, procs.describe()
+
+
+def test_shipped_params_file_starts_the_composed_process(procs, repo_root):
+    params = repo_root / "config" / "ros" / "sim_main.yaml"
+    p = procs.start("control_node", "svea_control.nodes.control_node", ["--params-file", str(params)])
+    wait_for(lambda: "plant ready" in p.output(), timeout=30.0, what="the composed process to start")
+    time.sleep(0.5)
+    assert p.alive(), procs.describe()
+    assert procs.stop([p]) == {"control_node": 0}, procs.describe()
+
+
+def test_robot_params_file_is_valid_up_to_opening_the_bus(procs, repo_root):
+    # no SocketCAN here: every parameter of the robot file is accepted, and the process
+    # ends with exit 2 naming the bus it could not open
+    params = repo_root / "config" / "ros" / "robot_can.yaml"
+    p = procs.start("control_node", "svea_control.nodes.control_node", ["--params-file", str(params)])
+    assert p.wait(60.0) == 2, p.output()[-3000:]
+    assert "cannot open CAN socketcan:can0" in p.output(), p.output()[-3000:]

@@ -27,22 +27,11 @@ from svea_sim.bringup import RunConfig, node_parameters
 from svea_sim.metrics import collision_verdict
 from svea_sim.runner import load_setup
 
-from graph_util import IMPEDANCE_MODULE, PLANT_MODULE, TORQUE_MODULE, controller_at_rate, wait_for, write_params
+from graph_util import (IMPEDANCE_MODULE, PLANT_MODULE, TORQUE_MODULE, controller_at_rate, short_scenario, wait_for,
+                        write_params)
 
 RECORDER_MODULE = "svea_control.nodes.recorder"
 CYCLIC = ("/svea/joint_states", "/svea/motor_states", "/svea/tau_d", "/svea/motor_torque_cmd")
-
-SCENARIO = """\
-name: recorder_short
-duration: 1.6
-q0: 0.0
-q_d:
-  - {t: 0.0, value: -0.2}
-  - {t: 0.8, value: 0.2}
-tau_ext:
-  - {start: 0.3, end: 0.5, value: 10.0}
-"""
-
 
 def stamps_k(path: Path, topic: str, rate: float) -> np.ndarray:
     """Cycle indices of a topic's messages, read with rosbags (independent reader)."""
@@ -61,9 +50,7 @@ def logs(out: Path) -> str:
 
 @pytest.fixture
 def scenario_file(tmp_path: Path) -> Path:
-    p = tmp_path / "scenario.yaml"
-    p.write_text(SCENARIO)
-    return p
+    return short_scenario(tmp_path / "scenario.yaml", duration=1.6)
 
 
 def lockstep_run(tmp_path: Path, scenario: Path, name: str, controller: str = "sim_svea_tc_df",
@@ -97,7 +84,7 @@ def test_lockstep_file_holds_every_message_and_analysis_matches_offline(domain, 
     assert decoded == sum(count.values())
     assert {"svea.run", "svea.scenario", "parameters:/svea/plant", "parameters:/svea/torque_controller",
             "parameters:/svea/impedance_controller"} <= set(meta)
-    assert yaml.safe_load(meta["svea.scenario"]["yaml"])["name"] == "recorder_short"
+    assert yaml.safe_load(meta["svea.scenario"]["yaml"])["name"] == "short_main"
     assert meta["parameters:/svea/plant"]["rate_hz"] == "3000.0"
 
     # analysis of the file against the offline simulator's own run of the same configuration

@@ -51,6 +51,17 @@ NODE_MODULES = {
     "hardware": "svea_sim.nodes.hardware_sim",   # the hardware node on a virtual joint (CAN HAL path)
 }
 DEPLOYMENTS = ("composed", "split", "separate")
+JOINT_GROUP = "239.74.163.4"
+"""The IPv4 multicast group of the joint-process bus (udp_multicast, inside a private network namespace)."""
+
+
+def loopback_only() -> bool:
+    """True inside a network namespace whose only interface is ``lo`` (``unshare -n``)."""
+    try:   # /proc/net/dev is per network namespace (/sys/class/net is not remounted by unshare -n)
+        lines = Path("/proc/net/dev").read_text().splitlines()[2:]
+    except OSError:
+        return False
+    return {ln.split(":", 1)[0].strip() for ln in lines if ":" in ln} == {"lo"}
 MCAP_NAME = "run.mcap"
 LINK_GRACE_S = 0.5
 """Observer: seconds between its tau_d / motor_states readers matching and subscribing
@@ -77,6 +88,7 @@ class RunConfig:
     scenario_driver: bool = True   # realtime: run() plays the scenario with a driver node (a joint_states reader)
     rt_priority: int = 0
     hardware: bool = False     # the hardware node + virtual joint (hardware_sim) instead of the plant node
+    joint_process: bool = False   # with hardware: the virtual joint in its own process over udp_multicast
     can_profile: str = "dlr_bench"
     cpu_affinity: list[int] = field(default_factory=list)
     namespace: str = "/svea"
@@ -142,6 +154,15 @@ def node_parameters(cfg: RunConfig, managed: bool = False) -> dict[str, dict[str
                                                    **{k: plant[k] for k in ("rt_priority", "cpu_affinity")
                                                       if k in plant}}
         out[f"{ns}/virtual_joint"] = {"q0": float(scen.q0[0])}
+        if cfg.joint_process:
+            if not loopback_only():
+                raise ConfigError("--joint-process", "udp_multicast binds every interface: run inside a "
+                                                     "loopback-only network namespace (unshare -n; see "
+                                                     "bench/loop_latency.py)")
+            if lock:
+                raise ConfigError("--joint-process", "the joint in its own process runs in realtime (udp_multicast "
+                                                     "is lossy): lockstep runs it in the hardware node's process")
+            out[f"{ns}/hardware"].update(interface="udp_multicast", channel=JOINT_GROUP)
         if lock:   # the virtual joint answers each sync with no clock; it applies the scenario's tau_ext
             out[f"{ns}/hardware"].update(mode="lockstep", duration=float(duration))
             out[f"{ns}/virtual_joint"]["scenario_file"] = scnp
@@ -183,14 +204,29 @@ def start_children(cfg: RunConfig, params_file: Path, env: dict[str, str]) -> li
     extra: list[str] = []
     for f in cfg.params_files:
         extra += ["--params-file", str(f)]
-    stack = ("stack", NODE_MODULES["hardware"] if cfg.hardware else "svea_control.nodes.control_node")
+    # the joint: the hardware node on the bus of a joint process, or with the virtual joint
+    # in-process (hardware_sim), or the plant; composed and split host it in control_node
+    hw_module = "svea_control.nodes.hardware" if cfg.joint_process else NODE_MODULES["hardware"]
+    if cfg.hardware and not cfg.joint_process:
+        stack = ("stack", NODE_MODULES["hardware"])        # hardware_sim --composed / --split
+    else:
+        stack = ("stack", "svea_control.nodes.control_node")
     groups = ([stack] if cfg.deployment == "composed" else
               [stack, ("impedance_controller", NODE_MODULES["impedance_controller"])] if cfg.deployment == "split" else
-              [(n, NODE_MODULES[n]) for n in ("torque_controller", "impedance_controller",
-                                                "hardware" if cfg.hardware else "plant")])
+              [(n, NODE_MODULES[n]) for n in ("torque_controller", "impedance_controller")] + [
+                  ("hardware", hw_module) if cfg.hardware else ("plant", NODE_MODULES["plant"])])
     if cfg.mcap:
         groups = [("recorder", NODE_MODULES["recorder"])] + groups
     children = []
+    if cfg.joint_process:   # the device side first, in a process of its own (as the joint is on the robot)
+        system = load_system(resolve_config(cfg.system, "systems"))
+        q0 = load_scenario(resolve_config(cfg.scenario, "scenarios"), system.n).q0
+        log = cfg.out / "virtual_joint.log"
+        cmd = [sys.executable, "-m", "svea_sim.virtual_joint", "--interface", "udp_multicast", "--channel",
+               JOINT_GROUP, "--rate", str(cfg.rate_hz), "--profile", cfg.can_profile, "--system",
+               str(resolve_config(cfg.system, "systems")), "--q0", str(float(q0[0]))]
+        children.append(Child("virtual_joint", subprocess.Popen(cmd, stdout=open(log, "w"), stderr=subprocess.STDOUT,
+                                                                env=env), log))
     for name, module in groups:
         log = cfg.out / f"{name}.log"
         fh = open(log, "w")
@@ -574,10 +610,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--hardware", action="store_true",
                    help="the hardware node over CAN with a virtual joint instead of the plant node (realtime)")
     p.add_argument("--can-profile", default="dlr_bench", help="with --hardware: the CAN profile")
+    p.add_argument("--joint-process", action="store_true",
+                   help="with --hardware (realtime): the virtual joint in its own process over python-can's "
+                        "udp_multicast, as the joint is another device on the robot; only inside a loopback-only "
+                        "network namespace (unshare -n, see bench/loop_latency.py)")
     a = p.parse_args(argv)
     cfg = RunConfig(mode=a.mode, rate_hz=a.rate, system=a.system, controller=a.controller, scenario=a.scenario,
                     duration=a.duration, deployment=a.deployment, executor=a.executor, out=Path(a.out),
                     params_files=a.params_file, record=not a.no_record, mcap=not a.no_mcap, hardware=a.hardware,
+                    joint_process=a.joint_process,
                     can_profile=a.can_profile, rt_priority=a.rt_priority,
                     cpu_affinity=a.cpu)
     try:

@@ -1,0 +1,31 @@
+# ROS params file for the robot PC: the CAN joint and both controllers in one process at
+# the paper's 3 kHz (the composed deployment):
+#   sudo ip link set can0 up type can bitrate 1000000 restart-ms 100
+#   sudo ip link set can0 txqueuelen 1000
+#   ros2 run svea_control control_node --ros-args --params-file config/ros/robot_can.yaml
+#   ros2 lifecycle set /svea/hardware activate      # the enable handshake; or ~/enable
+# The hardware node configures itself (opens the bus, cycles with zero torque) but never
+# enables the motor by itself. Config names resolve under share/svea_control/config.
+/svea/control_node:
+  ros__parameters:
+    joint: can
+    impedance: in_process   # topic: the impedance node runs in its own process (split)
+/svea/hardware:
+  ros__parameters:
+    interface: socketcan
+    channel: can0
+    bitrate: 1000000
+    profile_file: dlr_bench
+    system_file: table2_svea
+    rate_hz: 3000.0
+    rt_priority: 80         # SCHED_FIFO for the cycle thread (needs root or an rtprio limit)
+    cpu_affinity: [1]
+/svea/torque_controller:
+  ros__parameters:
+    system_file: table2_svea
+    controller_file: table3_svea
+/svea/impedance_controller:
+  ros__parameters:
+    system_file: table2_svea
+    controller_file: table3_svea
+    q_d: [0.0]
