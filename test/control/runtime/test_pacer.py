@@ -52,3 +52,19 @@ def test_gc_runs_only_from_slack_while_the_cycle_runs():
         p.stop()
         gc.unfreeze()
     assert gc.isenabled() == was
+
+
+def test_the_spin_keeps_the_thread_asleep_most_of_the_period():
+    # 3 kHz for 0.5 s with no work: the thread's CPU time is the spin's (capped at a quarter
+    # of the period) plus the wake-ups; a load elsewhere only lengthens the sleeps
+    p = Pacer(3000.0, spin_us=1000.0)
+    p.start()
+    try:
+        c0, t0 = time.thread_time(), time.monotonic()
+        while time.monotonic() - t0 < 0.5:
+            p.wait()
+        busy = (time.thread_time() - c0) / (time.monotonic() - t0)
+    finally:
+        p.stop()
+        gc.unfreeze()
+    assert busy < 0.6, f"the pacing thread was busy {100 * busy:.0f} % of the time"
