@@ -39,11 +39,17 @@ class Rig:
         self.jb.send_cycle(tau, budget_s=0.002)
         return self.jb.receive_state(time.monotonic() + wait)
 
-    def enable(self, cycles: int = 200) -> Handshake:
-        hs = Handshake(self.profile.handshake["enable"], self.jb, time.monotonic)
+    def enable(self, cycles: int = 200, period_s: float | None = 1e-3) -> Handshake:
+        """Run the enable handshake for at most ``cycles`` cycles.  The handshake's clock
+        advances ``period_s`` per cycle (None: the wall clock), so its timeouts do not
+        depend on how fast the machine runs the cycles."""
+        k = [0]
+        clock = time.monotonic if period_s is None else (lambda: k[0] * period_s)
+        hs = Handshake(self.profile.handshake["enable"], self.jb, clock)
         for _ in range(cycles):
             s = self.cycle(0.0)
             hs.update(s)
+            k[0] += 1
             if hs.done or hs.error:
                 break
         return hs
@@ -160,7 +166,7 @@ def test_device_fault_is_reported_and_drops_torque(rig_factory, profile) -> None
 def test_handshake_timeout_names_the_expectation(rig_factory) -> None:
     rig = rig_factory("cia402_cst")
     rig.joint.faults.fault = True  # a faulted drive never reaches ready-to-switch-on
-    hs = rig.enable(400)
+    hs = rig.enable(400)   # 400 ms of handshake time (1 ms a cycle): past the 200 ms step timeout
     assert not hs.done
     assert "handshake step 1/3 timed out after 200 ms: expected tpdo1.statusword & 0x6F == 0x21" in hs.error
 
