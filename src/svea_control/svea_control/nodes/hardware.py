@@ -338,13 +338,14 @@ class HardwareNode(ManagedNode):
     def _loop(self) -> None:
         pacer = self.pacer
         try:
-            try:
-                applied = pacer.start(self.rt_priority, self.cpu_affinity)
-                if self.rt_priority > 0 or self.cpu_affinity:
-                    self.get_logger().info(f"cycle thread: {applied}")
-            except RealtimeError as exc:
-                self.get_logger().error(f"cycle thread keeps default scheduling: {exc}")
-                pacer.start()
+            if not self.lockstep:   # lockstep has no deadlines: scheduling and the GC stay as they are
+                try:
+                    applied = pacer.start(self.rt_priority, self.cpu_affinity)
+                    if self.rt_priority > 0 or self.cpu_affinity:
+                        self.get_logger().info(f"cycle thread: {applied}")
+                except RealtimeError as exc:
+                    self.get_logger().error(f"cycle thread keeps default scheduling: {exc}")
+                    pacer.start()
             while self.pub_link.get_subscription_count() < self.min_subscribers and not self._stop.is_set():
                 time.sleep(0.01)
             self._cycling.set()

@@ -87,6 +87,7 @@ class Pacer:
         if rt_priority > 0 or cpus:
             applied = apply_realtime(rt_priority, cpus)
         if self.manage_gc:
+            self._gc_was_enabled = gc.isenabled()
             gc.collect()
             gc.freeze()          # start-up objects are never scanned again
             gc.disable()         # collections happen in slack(), outside the deadline window
