@@ -14,6 +14,9 @@ Deployments (svea-bringup ``--deployment``):
   process, one cycle; ``composed_fifo`` the same with the cycle thread on SCHED_FIFO 80;
 * ``composed_hardware`` -- the CAN hardware node with both controllers in its cycle and
   the virtual joint on python-can's virtual bus, one process (``hardware_sim --composed``);
+* ``composed_hardware_in_thread`` -- the same, the virtual joint answering inside the hardware
+  node's send() (``svea_sim.device_bus``): a joint that answers at once, so that the row times
+  the host side of the CAN path (codec, exchange, controllers) -- and the device's RK4;
 * ``composed_hardware_process`` -- ``control_node`` (joint: can) with the virtual joint in a
   process of its own over python-can's udp_multicast, as the joint is another device on
   the robot; the bring-up runs inside ``unshare -n`` (loopback only);
@@ -21,9 +24,10 @@ Deployments (svea-bringup ``--deployment``):
   process (tau_d by topic);
 * ``separate`` -- plant, torque and impedance nodes in three processes over DDS.
 
-Per row: late and missing fractions (the joint node's accounting), cycle wake-up
-jitter p50/p99/p99.9/max, state-to-command latency p50/p99, stalls over 5 ms, CPU
-per process.  JSON (``floor`` and ``runs``) and a Markdown table.
+Per row: late (separate: commands later than a period, from the joint's command
+account; otherwise the joint's cycle waking more than a period late, as for the pacing
+floor) and missing fractions, cycle wake-up jitter p50/p99/p99.9/max, state-to-command
+latency p50/p99, stalls over 5 ms, CPU per process.  JSON (``floor`` and ``runs``) and a Markdown table.
 
     python bench/loop_latency.py [--seconds 30] [--rates 3000,1000] [--json bench/results/loop_latency.json]
 """
@@ -51,12 +55,13 @@ CONTROLLER = {500.0: "sim_svea_tc_df_500hz", 1000.0: "sim_svea_tc_df_1khz", 3000
 DEPLOYMENTS = {"composed": dict(deployment="composed"),
                "composed_fifo": dict(deployment="composed", rt_priority=80),
                "composed_hardware": dict(deployment="composed", hardware=True),
+               "composed_hardware_in_thread": dict(deployment="composed", hardware=True, device_in_thread=True),
                "composed_hardware_process": dict(deployment="composed", hardware=True, joint_process=True),
                "split": dict(deployment="split"),
                "separate": dict(deployment="separate")}
 NETNS = "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && exec \"$@\""
 JOINT = {False: "/svea/plant", True: "/svea/hardware"}
-KEYS = ("cycles", "late_fraction", "missing_fraction", "jitter_p50_us", "jitter_p99_us", "jitter_p999_us",
+KEYS = ("cycles", "late_fraction", "wake_late_fraction", "missing_fraction", "jitter_p50_us", "jitter_p99_us", "jitter_p999_us",
         "jitter_max_us", "latency_p50_us", "latency_p99_us", "latency_max_us", "stalls_over_5ms",
         "watchdog_trips", "overruns")
 
@@ -77,6 +82,14 @@ def one(rate: float, dep: str, seconds: float, out: Path) -> dict:
     p = s.get("nodes", {}).get(JOINT[bool(spec.get("hardware"))], {})
     row = {"deployment": dep, "rate_hz": rate, "completed": s["completed"], "clean_shutdown": s["clean_shutdown"],
            **{k: p.get(k) for k in KEYS}, "cpu_percent": s["cpu_percent"]}
+    if dep != "separate":
+        # the joint's own cycle closes the loop: late is the cycle waking more than a period
+        # late (the pacer's count, as for the floor); the command account counts every
+        # in-process answer as on time
+        row["command_late_fraction"] = row["late_fraction"]
+        row["late_fraction"] = row.pop("wake_late_fraction")
+    else:
+        row.pop("wake_late_fraction")
     tq = s.get("nodes", {}).get("/svea/torque_controller", {})
     if dep == "split":
         row["tau_d_age_p99_cycles"] = tq.get("tau_d_age_p99")

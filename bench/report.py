@@ -37,7 +37,7 @@ def goals(ll: dict) -> list[str]:
     cc = load("cycle_cost.json")
     plant_share = cc["plant_read_write_us"] * 1e-6 * 3000.0 * 100.0 if cc else None
     for dep, floor in (("composed", "pacing"), ("composed_fifo", "pacing_fifo"), ("composed_hardware", "pacing"),
-                       ("composed_hardware_process", "pacing")):
+                       ("composed_hardware_in_thread", "pacing"), ("composed_hardware_process", "pacing")):
         r, f = _row(runs, deployment=dep, rate_hz=3000.0), _row(fl, name=floor, rate_hz=3000.0)
         if r is None or f is None or r.get("late_fraction") is None:
             continue
@@ -74,11 +74,11 @@ def main() -> int:
     if ll:
         from loop_latency import table
         out += ["## How fast the loop closes (`bench/loop_latency.py`)", "", header(ll), "",
-                "Late: the cycle woke (composed) or the command came (separate) more than one period late;",
+                "Late: the joint's cycle woke (composed, split) or the command came (separate) more than one",
+                "period late;",
                 "missing: no command for the cycle; jitter: wake-up error of the cycle thread; latency: state in",
                 "to command ready (composed), or state published to command received (separate).", "",
-                "Hardware rows: late and missing from the hardware node's command account; a cycle without a",
-                "complete state from the joint counts as missing.", "",
+                "Hardware rows: a cycle without a complete state from the joint counts as missing.", "",
                 table(ll["runs"], ll["floor"]), "", *goals(ll), ""]
     cc = load("cycle_cost.json")
     if cc:

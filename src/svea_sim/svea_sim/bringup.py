@@ -89,6 +89,7 @@ class RunConfig:
     rt_priority: int = 0
     hardware: bool = False     # the hardware node + virtual joint (hardware_sim) instead of the plant node
     joint_process: bool = False   # with hardware: the virtual joint in its own process over udp_multicast
+    device_in_thread: bool = False   # with hardware: the virtual joint answers inside the host's send()
     can_profile: str = "dlr_bench"
     cpu_affinity: list[int] = field(default_factory=list)
     namespace: str = "/svea"
@@ -232,6 +233,8 @@ def start_children(cfg: RunConfig, params_file: Path, env: dict[str, str]) -> li
         fh = open(log, "w")
         flags = ([f"--{cfg.deployment}"] if module == NODE_MODULES["hardware"] and cfg.deployment != "separate"
                  else [])
+        if module == NODE_MODULES["hardware"] and cfg.device_in_thread:
+            flags.append("--device-in-thread")
         cmd = [sys.executable, "-m", module, *flags, "--ros-args", "--params-file", str(params_file), *extra]
         children.append(Child(name, subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env), log))
     return children
@@ -610,6 +613,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--hardware", action="store_true",
                    help="the hardware node over CAN with a virtual joint instead of the plant node (realtime)")
     p.add_argument("--can-profile", default="dlr_bench", help="with --hardware: the CAN profile")
+    p.add_argument("--device-in-thread", action="store_true",
+                   help="with --hardware: the virtual joint answers inside the hardware node's send(), as a joint "
+                        "that answers at once (times the host side of the CAN path)")
     p.add_argument("--joint-process", action="store_true",
                    help="with --hardware (realtime): the virtual joint in its own process over python-can's "
                         "udp_multicast, as the joint is another device on the robot; only inside a loopback-only "
@@ -618,7 +624,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     cfg = RunConfig(mode=a.mode, rate_hz=a.rate, system=a.system, controller=a.controller, scenario=a.scenario,
                     duration=a.duration, deployment=a.deployment, executor=a.executor, out=Path(a.out),
                     params_files=a.params_file, record=not a.no_record, mcap=not a.no_mcap, hardware=a.hardware,
-                    joint_process=a.joint_process,
+                    joint_process=a.joint_process, device_in_thread=a.device_in_thread,
                     can_profile=a.can_profile, rt_priority=a.rt_priority,
                     cpu_affinity=a.cpu)
     try:

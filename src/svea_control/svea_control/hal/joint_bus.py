@@ -256,9 +256,9 @@ class JointBus:
     def receive_state(self, deadline: float) -> JointSample | None:
         """The cycle's state once all state frames arrived (None at the deadline)."""
         while len(self._cycle.got) < len(self._state_frames):
-            left = deadline - self.clock()
-            if left <= 0:
-                break
+            # past the deadline, frames already queued are still taken (they came in time;
+            # the host looked late), but nothing more is waited for
+            left = max(0.0, deadline - self.clock())
             try:
                 msg = self.bus.recv(timeout=left)
             except can.CanError:

@@ -545,8 +545,9 @@ class HardwareNode(ManagedNode):
 
     def _pacer_stats(self) -> dict[str, Any]:
         st = self.pacer.stats()
-        return {k: st[k] for k in ("stalls_over_5ms", "jitter_p50_us", "jitter_p99_us", "jitter_p999_us",
-                                   "jitter_max_us")}
+        return {"wake_late_fraction": st["late_fraction"],   # cycles that woke more than a period late
+                **{k: st[k] for k in ("stalls_over_5ms", "jitter_p50_us", "jitter_p99_us", "jitter_p999_us",
+                                      "jitter_max_us")}}
 
     def _publish_diagnostics(self) -> None:
         self.pub_diag.publish(diagnostics_msg(self, [self.diagnostics()]))

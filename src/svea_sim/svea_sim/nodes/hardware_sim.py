@@ -6,7 +6,9 @@ scenario's timed ``tau_ext`` like the plant node does.
 
 ``hardware_sim --composed --ros-args ...`` also hosts both controllers and runs them
 in the hardware node's cycle, as ``control_node`` with ``joint: can`` does on the
-robot; ``--split`` the torque loop only (tau_d by topic from the impedance process)."""
+robot; ``--split`` the torque loop only (tau_d by topic from the impedance process).
+``--device-in-thread`` makes the joint answer inside the hardware node's send()
+(:class:`~svea_sim.device_bus.DeviceBus`): a joint that answers at once."""
 
 from __future__ import annotations
 
@@ -32,6 +34,7 @@ from svea_control.rt import RealtimeError, apply_realtime
 from svea_msgs_py import qos, topics
 from svea_msgs_py.convert import MessageError, TimedSetpoint
 
+from ..device_bus import DeviceBus
 from ..plant import PlantParams
 from ..virtual_joint import FaultInjection, VirtualJoint
 
@@ -39,7 +42,8 @@ from ..virtual_joint import FaultInjection, VirtualJoint
 class VirtualJointNode(Node):
     """The device side (see the module docstring)."""
 
-    def __init__(self, channel: str, hardware: HardwareNode, **kwargs: Any) -> None:
+    def __init__(self, channel: str, hardware: HardwareNode, device_bus: DeviceBus | None = None,
+                 **kwargs: Any) -> None:
         kwargs.setdefault("namespace", topics.NAMESPACE)
         super().__init__("virtual_joint", **kwargs)
         q0 = declare(self, "q0", 0.0, "initial link position [rad] (at rest)", read_only=True)
@@ -50,7 +54,9 @@ class VirtualJointNode(Node):
         sys_file = hardware.get_parameter("system_file").value
         system = load_system(resolve_config(sys_file, "systems"))
         self.rate_hz = hardware.rate_hz
-        self.bus = can.Bus(interface="virtual", channel=channel)
+        # device_bus: the joint answers inside the host's send() (no thread of its own)
+        self.device_bus = device_bus
+        self.bus = device_bus.device_port if device_bus is not None else can.Bus(interface="virtual", channel=channel)
         # lockstep with the hardware node: a period is integrated when its command arrives
         self.joint = VirtualJoint(self.bus, hardware.profile, system.actuator, PlantParams.from_dict(system.plant, 1),
                                   self.rate_hz, q0=float(q0), faults=FaultInjection(), encoder_resolution=float(res),
@@ -75,7 +81,14 @@ class VirtualJointNode(Node):
         self.create_subscription(JointState, topics.TAU_EXT, self._on_tau_ext, qos.SETPOINT)
         prio = int(declare(self, "rt_priority", 0, "SCHED_FIFO priority of the joint's thread (0: default)", lo=0,
                            hi=99, integer=True, read_only=True))
-        self.joint.start(lambda: self._realtime(prio))
+        if device_bus is None:
+            self.joint.start(lambda: self._realtime(prio))
+        else:
+            device_bus.device = self._handle
+
+    def _handle(self, msg: can.Message) -> None:
+        self.joint.handle(msg)
+        self.joint.heartbeat()
 
     def _realtime(self, prio: int) -> None:
         if prio > 0:
@@ -118,7 +131,8 @@ class VirtualJointNode(Node):
         return v
 
     def close(self) -> None:
-        self.joint.stop()
+        if self.device_bus is None:
+            self.joint.stop()
         self.bus.shutdown()
 
 
@@ -130,9 +144,13 @@ def main(args: Sequence[str] | None = None) -> int:
     argv = list(sys.argv if args is None else args)
     own = argv[: argv.index("--ros-args") if "--ros-args" in argv else len(argv)]
     composed, split = "--composed" in own, "--split" in own
+    device_bus = DeviceBus(channel) if "--device-in-thread" in own else None
     controllers: list[Node] = []
     try:
-        factory = lambda iface, ch, br: can.Bus(interface="virtual", channel=channel)  # noqa: E731
+        if device_bus is not None:
+            factory = lambda iface, ch, br: device_bus  # noqa: E731
+        else:
+            factory = lambda iface, ch, br: can.Bus(interface="virtual", channel=channel)  # noqa: E731
         if composed:   # as control_node does: this process drives the hosted nodes' lifecycle
             hw = HardwareNode(bus_factory=factory, parameter_overrides=DIRECT)
             controllers = [TorqueControllerNode(parameter_overrides=DIRECT),
@@ -149,7 +167,7 @@ def main(args: Sequence[str] | None = None) -> int:
             autostart(hw)
         else:
             hw = HardwareNode(bus_factory=factory)
-        vj = VirtualJointNode(channel, hw)
+        vj = VirtualJointNode(channel, hw, device_bus)
     except Exception as exc:  # noqa: BLE001 - a bad parameter ends the process with its reason
         print(f"error: {exc}", file=sys.stderr)
         rclpy.try_shutdown()

@@ -571,6 +571,7 @@ class PlantNode(ManagedNode):
         c = self.gate.timing_counts()
         if self.pacer is not None:
             st = self.pacer.stats()
+            c["wake_late_fraction"] = st["late_fraction"]   # cycles that woke more than a period late
             c.update({k: st[k] for k in ("stalls_over_5ms", "gc_runs", "jitter_p50_us", "jitter_p99_us",
                                          "jitter_p999_us", "jitter_max_us")})
         return c
