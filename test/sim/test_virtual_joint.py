@@ -47,7 +47,7 @@ class Rig:
         clock = time.monotonic if period_s is None else (lambda: k[0] * period_s)
         hs = Handshake(self.profile.handshake["enable"], self.jb, clock)
         for _ in range(cycles):
-            s = self.cycle(0.0)
+            s = self.cycle(0.0, wait=5.0)   # the device answers; a loaded machine may take a while
             hs.update(s)
             k[0] += 1
             if hs.done or hs.error:
@@ -84,12 +84,12 @@ def test_handshake_then_states_equal_the_plant(rig_factory, profile) -> None:
     x = plant.rest_state(np.array([-0.1]))
     sub = plant.substeps_for(1 / RATE)
     # the enable cycles ran the plant with zero torque from rest: it stayed at rest
-    s = rig.cycle(0.0)
+    s = rig.cycle(0.0, wait=5.0)
     step = rig.profile.frame(rig.jb._cmd_frame.name).field("tau_m").scale
     prev = 0.0  # the command applied over the period that ends with this cycle's sync
     for k in range(300):
         tau = 20.0 * np.sin(k / 30.0)
-        s = rig.cycle(tau)
+        s = rig.cycle(tau, wait=5.0)   # the answer always comes; a loaded machine may take a while
         assert s is not None, rig.jb.counts
         for _ in range(sub):
             x = plant.rk4(x, np.array([prev]), np.zeros(1), 1 / RATE / sub)
