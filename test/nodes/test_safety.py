@@ -28,9 +28,10 @@ PERIOD_NS = 1e9 / RATE
 # the test process listening too) the plant sees 15-cycle stretches without a fresh
 # command in a few seconds of normal running, so 10 trips spuriously in a quarter to half
 # of the runs. 50 cycles (100 ms) kept the kill the only trip on a quiet machine; with
-# another process keeping one core busy, 100 ms gaps happen too (a spurious trip before the
-# kill was seen), so 100 cycles (200 ms).
-WATCHDOG_CYCLES = 100
+# another process keeping one core busy, 100 ms gaps happen too, and once the whole suite ran
+# beside the busy core a 200 ms gap tripped it right after start-up (the loop then held zero
+# torque throughout), so 200 cycles (400 ms), as in the hardware graph tests.
+WATCHDOG_CYCLES = 200
 MARGIN_CYCLES = 40         # this machine is shared and noisy
 
 
