@@ -107,21 +107,12 @@ class ControllerNode(ManagedNode):
         self.on_enable_law()
         return SUCCESS
 
-    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+    def _safe_state(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Every transition out of active (and an error) leaves the law disabled."""
         self.on_disable()
         return SUCCESS
 
-    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self.on_disable()
-        return SUCCESS
-
-    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self.on_disable()
-        return SUCCESS
-
-    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self.on_disable()
-        return SUCCESS
+    on_deactivate = on_cleanup = on_shutdown = on_error = _safe_state
 
     @staticmethod
     def _service(hook):

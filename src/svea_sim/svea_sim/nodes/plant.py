@@ -242,20 +242,15 @@ class PlantNode(ManagedNode):
         self._wait_start = time.monotonic()
         return SUCCESS
 
-    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+    def _torque_off(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Deactivate, shutdown and an error: zero torque, the plant time runs on."""
         self.sto = True
         return SUCCESS
+
+    on_deactivate = on_shutdown = on_error = _torque_off
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._stop_cycle()
-        return SUCCESS
-
-    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self.sto = True
-        return SUCCESS
-
-    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self.sto = True
         return SUCCESS
 
     def _start_cycle(self) -> None:
