@@ -37,3 +37,17 @@ def test_robot_params_file_is_valid_up_to_opening_the_bus(procs, repo_root):
     p = procs.start("control_node", "svea_control.nodes.control_node", ["--params-file", str(params)])
     assert p.wait(60.0) == 2, p.output()[-3000:]
     assert "cannot open CAN socketcan:can0" in p.output(), p.output()[-3000:]
+
+
+def test_a_rate_the_can_bus_cannot_carry_is_refused(procs, repo_root, tmp_path):
+    # the robot file at 3 kHz: dlr_bench's cycle does not fit a 1 Mbit/s bus, so the process
+    # ends before it touches the bus, naming the numbers and the highest rate that fits
+    text = (repo_root / "config" / "ros" / "robot_can.yaml").read_text().replace("rate_hz: 1000.0", "rate_hz: 3000.0")
+    assert "rate_hz: 3000.0" in text
+    params = tmp_path / "robot_3khz.yaml"
+    params.write_text(text)
+    p = procs.start("control_node", "svea_control.nodes.control_node", ["--params-file", str(params)])
+    assert p.wait(60.0) == 2, p.output()[-3000:]
+    out = p.output()
+    assert "profile dlr_bench cannot run at 3000 Hz on a 1 Mbit/s bus" in out and "at most 1304 Hz" in out, out[-3000:]
+    assert "cannot open CAN" not in out

@@ -7,9 +7,14 @@ them (the plant's command rule, :class:`~svea_control.nodes.command_gate.Command
 The bus belongs to this process; the frame map is the profile file
 (``config/can/*.yaml``).
 
-Cycle (a paced thread, optionally SCHED_FIFO): send the sync and the command
-(clamped to the read-only ``tau_m_max``; zero unless enabled), collect the state
-frames until ``rx_budget`` of the period has passed, check plausibility, publish.
+Cycle (a paced thread, optionally SCHED_FIFO), through the joint interface
+:class:`~svea_control.hal.can_joint.CanJoint`: send the sync (with the command rule's
+choice when the last state was not answered in time), collect the state frames until
+``rx_budget`` of the period has passed, check plausibility, publish; the answer goes
+out as soon as it is there (clamped to the read-only ``tau_m_max``; zero unless
+enabled).  Composed with the controllers (:meth:`HardwareNode.attach`), the cycle is
+the stack's one :class:`~svea_control.runtime.ControlCycle`: read, both laws, write,
+then publish.
 
 Safety:
 
@@ -43,7 +48,6 @@ import time
 from typing import Any, Callable, Sequence
 
 import can
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
@@ -53,10 +57,12 @@ from svea_msgs_py import qos, topics
 from svea_msgs_py.convert import JointStateWriter, MessageError, TorqueCommand
 
 from ..core.config import load_system, resolve_config
-from ..hal.joint_bus import Handshake, JointBus, JointSample
+from ..hal.bus_load import bus_load
+from ..hal.can_joint import CanJoint
+from ..hal.joint_bus import JointBus
 from ..hal.profile import load_profile
 from ..rt import RealtimeError
-from ..runtime import ControllerChain, JointReading, Pacer
+from ..runtime import ControlCycle, ControllerChain, Pacer
 from .command_gate import CommandGate
 from .common import declare, diagnostics_msg, main_for, print_summary, status
 from .lifecycle import FAILURE, SUCCESS, ManagedNode, autostart, declare_autostart, lifecycle_state
@@ -136,6 +142,13 @@ class HardwareNode(ManagedNode):
         self.lockstep_timeout = float(g["lockstep_timeout"])
         self.duration_ns = int(round(float(g["duration"]) * 1e9))
         self.rx_budget = float(g["rx_budget"])
+        self.bus_load = bus_load(self.profile)
+        why = self.bus_load.check(self.rate_hz, self.rx_budget)
+        real_bus = bus_factory is None and g["interface"] == "socketcan"
+        if why and real_bus:
+            raise ValueError(f"{why}: lower rate_hz, or use a profile with fewer or shorter frames")
+        if why:   # virtual and UDP buses have no bit timing: the cycle runs, a real bus could not carry it
+            self.get_logger().warning(f"{why} (this bus has no bit timing, so it runs here)")
         self.max_step = float(g["max_step"])
         self.tau_j_limit = float(g["tau_j_limit"]) or 3.0 * float(self.actuator.tau_m_max[0])
         self.rt_priority = int(g["rt_priority"])
@@ -148,18 +161,9 @@ class HardwareNode(ManagedNode):
         self._silent = int(g["silent_cycles"]) or max(2, int(math.ceil(0.02 * self.rate_hz)))
         self.bus: can.BusABC | None = None
         self.jb: JointBus | None = None
-        self.enabled = False
-        self.fault = ""
-        self._handshake: tuple[str, Handshake] | None = None
-        self._hs_result: tuple[str, bool, str] | None = None
-        self._applied = 0.0        # the motor torque sent for the current period
-        self._last_ns = -1          # stamp of the newest published state
-        self._sent_for = -2         # stamp whose answer was sent
-        self._tx = threading.Lock()
-        self._q_prev: float | None = None
-        self._seen_joint = False
-        self.counts = {"published": 0, "no_state": 0, "faults": 0, "implausible": 0, "clamped": 0,
-                       "sent_on_answer": 0, "sent_at_sync": 0}
+        self.joint: CanJoint | None = None   # the joint interface of the cycle, while configured
+        self.cycle: ControlCycle | None = None
+        self.counts = {"published": 0}
         self.names = list(self.get_parameter("joint_names").value)
         self._w_link, self._w_motor = JointStateWriter(self.names), JointStateWriter(self.names)
         q = qos.control(bool(g["qos_reliable"]))
@@ -191,6 +195,14 @@ class HardwareNode(ManagedNode):
             self.get_logger().error(self.transition_error)
             return FAILURE
         self.jb = JointBus(self.bus, self.profile, silent_cycles=self._silent)
+        j = self.joint = CanJoint(self.jb, self.rate_hz, float(self.actuator.tau_m_max[0]),
+                                  float(self.actuator.K_j[0]), rx_budget=self.rx_budget, max_step=self.max_step,
+                                  tau_j_limit=self.tau_j_limit,
+                                  lockstep_timeout=self.lockstep_timeout if self.lockstep else None)
+        j.k = self.gate.k
+        j.on_fault = self._on_fault
+        j.on_enabled = self.gate.clear_sto
+        self._make_cycle()
         self._stop.clear()
         self._cycling.clear()
         self._thread = threading.Thread(target=self._loop, name="hardware-cycle", daemon=True)
@@ -220,8 +232,9 @@ class HardwareNode(ManagedNode):
         return SUCCESS
 
     def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
-        with self._lock:
-            self.enabled = False
+        if self.joint is not None:
+            with self._lock:
+                self.joint.enabled = False
         self._shut_bus()
         return SUCCESS
 
@@ -234,15 +247,19 @@ class HardwareNode(ManagedNode):
         if self.bus is None:
             return
         try:
-            dis = self.profile.handshake.get("disable", ())
-            for fr, fl, v in (dis[0].set if dis else ()):
-                self.jb.set_host_field(fr, fl, v)
-            self.jb.send_cycle(0.0, budget_s=0.01)
+            self.joint.stop()
         except can.CanError:
             pass
-        self.enabled = False
         self.bus.shutdown()
         self.bus = None
+
+    @property
+    def enabled(self) -> bool:
+        return self.joint is not None and self.joint.enabled
+
+    @property
+    def fault(self) -> str:
+        return "" if self.joint is None else self.joint.fault
 
     # -- commands ------------------------------------------------------------------------------
     def _on_cmd(self, msg: JointState) -> None:
@@ -255,55 +272,11 @@ class HardwareNode(ManagedNode):
             self.get_logger().warning(f"motor_torque_cmd refused: {exc}", throttle_duration_sec=1.0)
             return
         self.gate.admit(cmd, now)
-        if self.jb is None:
-            return
-        # the answer to the newest state goes out at once and applies over this period
-        # (as the plant node applies it); the next sync then carries no command
-        with self._tx:
-            if cmd.stamp_ns == self._last_ns and self._sent_for != cmd.stamp_ns:
-                tau = self._command_value(float(cmd.tau_m[0]))
-                if self.jb.send_command(tau, 0.25 * self.T):
-                    self._sent_for, self._applied = cmd.stamp_ns, tau
-                    self.counts["sent_on_answer"] += 1
+        if self.joint is not None:   # the answer to the newest state goes out at once
+            self.joint.answer(cmd.stamp_ns, float(cmd.tau_m[0]))
 
-    def _command_value(self, tau: float | None) -> float:
-        """What may reach the motor: zero unless enabled and fault-free, clamped to tau_m_max."""
-        if not self.enabled or self.fault or self.gate.sto or tau is None:
-            return 0.0
-        lim = float(self.actuator.tau_m_max[0])
-        if abs(tau) > lim:
-            self.counts["clamped"] += 1
-            return math.copysign(lim, tau)
-        return tau
-
-    # -- faults and the handshake -----------------------------------------------------------------------
-    def _set_fault(self, reason: str) -> None:
-        if not self.fault:
-            self.counts["faults"] += 1
-            self.get_logger().error(f"fault: {reason}: zero torque, disabled (call ~/enable to resume)")
-        self.fault = reason
-        self._disable()
-
-    def _disable(self) -> None:
-        was = self.enabled
-        self.enabled = False
-        steps = self.profile.handshake.get("disable", ())
-        if steps and (was or self._handshake is None):
-            self._handshake = ("disable", Handshake(steps, self.jb, time.monotonic))
-
-    def _step_handshake(self, sample: JointSample | None) -> None:
-        if self._handshake is None:
-            return
-        what, hs = self._handshake
-        hs.update(sample)
-        if hs.done or hs.error:
-            self._handshake = None
-            ok = hs.done and not hs.error
-            if what == "enable":
-                self.enabled = ok
-                if ok:
-                    self.gate.clear_sto()
-            self._hs_result = (what, ok, hs.error or f"{what}d")
+    def _on_fault(self, reason: str) -> None:
+        self.get_logger().error(f"fault: {reason}: zero torque, disabled (call ~/enable to resume)")
 
     # -- the cycle ------------------------------------------------------------------------------
     # -- composed with the controllers (control_node) ------------------------------------------
@@ -317,23 +290,18 @@ class HardwareNode(ManagedNode):
         else:
             self.chain = ControllerChain(impedance.stage, impedance.signal, torque.stage, torque.signal,
                                          impedance.schedule.at, 1)
+        self._make_cycle()
+
+    def _make_cycle(self) -> None:
+        """The control cycle of the attached chain on the configured joint. Without a young
+        enough tau_d (split) the last command is held max_command_age cycles, and
+        watchdog_cycles without one latch safe torque off, as for commands by topic."""
+        if self.joint is not None and self.chain is not None:
+            self.cycle = ControlCycle(self.joint, self.chain, max_hold=self.gate.max_age,
+                                      watchdog_cycles=self.gate.watchdog_cycles)
 
     def start_direct(self) -> None:
-        """The cycle thread runs from construction on; with :meth:`attach` it answers itself."""
-
-    def _answer_in_process(self, r: JointReading) -> Any:
-        """The chain's answer to ``r``, sent to the joint at once (before anything is published).
-        Without one (split: no tau_d young enough) the next sync applies the command rule."""
-        o = self.chain.update(r)
-        if o.tau_m is None:
-            return o
-        with self._tx:
-            tau = self._command_value(float(o.tau_m[0]))
-            if self.jb.send_command(tau, 0.25 * self.T):
-                self._sent_for, self._applied = r.stamp_ns, tau
-                self.counts["sent_on_answer"] += 1
-        self.gate.admit(TorqueCommand(r.stamp_ns, o.tau_m), time.monotonic())
-        return o
+        """The cycle thread runs from configure on; with :meth:`attach` it answers itself."""
 
     def _loop(self) -> None:
         pacer = self.pacer
@@ -380,100 +348,52 @@ class HardwareNode(ManagedNode):
 
     def _cycle(self, t_tick: float) -> bool:
         """One cycle; False when it did not advance (lockstep idle)."""
-        g = self.gate
+        g, j = self.gate, self.joint
         with self._lock:
+            g.k = j.k
             tau = g.select(g.k - 1)  # cycle k's state is yet to come: the newest published is k - 1
             if g.watchdog(tau is not None):
-                self._set_fault(f"watchdog: no acceptable command for {g.watchdog_cycles} cycles")
-            with self._tx:
-                tau_prev = self._applied  # what the joint held over the period this sync ends
-                if self.lockstep or (self._sent_for == self._last_ns and self._last_ns >= 0 and not g.sto
-                                     and not self.fault):
-                    sent = None          # the answer to the last state already went out (lockstep: always)
-                else:                    # late, missing, or stopped: the command rule's choice, now
-                    sent = self._command_value(None if tau is None else float(tau[0]))
-                    self._applied = sent
-                    self.counts["sent_at_sync"] += 1
-                self.jb.send_cycle(sent, budget_s=0.25 * self.T)
-            deadline = time.monotonic() + self.lockstep_timeout if self.lockstep else t_tick + self.rx_budget * self.T
-            sample = self.jb.receive_state(deadline)
-            self._step_handshake(sample)
+                j.set_fault(f"watchdog: no acceptable command for {g.watchdog_cycles} cycles")
             if self.lockstep and not self._ready():
-                self._seen_joint = self._seen_joint or sample is not None
+                j.poll()
                 self.counts["idle"] = self.counts.get("idle", 0) + 1
                 return False
+            j.sto = g.sto
+            j.prepare(None if self.lockstep else t_tick, None if tau is None else float(tau[0]))
             g.counts["cycles"] += 1
-            if sample is None:
-                self.counts["no_state"] += 1
-                why = self.jb.silent() if self._seen_joint else ""  # before the joint ever answered: waiting
-                if why:
-                    self._set_fault(f"joint silent: {why}")
-                g.k += 1
-                return True
-            self._seen_joint = True
-            why = self.jb.silent()
-            if why:
-                self._set_fault(why)
-            reason = self._implausible(sample)
-            if reason:
-                self.counts["implausible"] += 1
-                self._set_fault(f"implausible state: {reason}")
-            elif sample.faults:
-                self._set_fault(f"device fault: {', '.join(sample.faults)}")
-            v = sample.values
-            qdot = v.get("qdot", 0.0 if self._q_prev is None else (v["q"] - self._q_prev) * self.rate_hz)
-            thetadot = v.get("thetadot", 0.0)
-            tau_j = v["tau_j"] if "tau_j" in v else float(self.actuator.K_j[0]) * v["deflection"]
-            self._q_prev = v["q"]
-            ns = g.stamp()
-            g.published(ns)
-            with self._tx:
-                self._last_ns = ns
-        if reason:
-            g.k += 1
+            if self.cycle is None:   # commands by topic: publish, and _on_cmd answers
+                r, out = j.read(), None
+            else:                    # composed: the chain answers first, then everything is published
+                self.cycle.sto = g.sto
+                res = self.cycle.step()
+                r, out = (None, None) if res is None else (res.reading, res.out)
+            g.k = j.k
+            if r is not None:
+                g.published(r.stamp_ns)
+        if r is None:
             return True
-        out, t0, chain_ns = None, time.perf_counter_ns(), None
-        if self.chain is not None:   # composed: answer first, publish after
-            out = self._answer_in_process(JointReading(g.k, ns, np.array([v["q"]]), np.array([qdot]),
-                                                       np.array([tau_j]), np.array([v["theta"]]),
-                                                       np.array([thetadot]), np.array([tau_prev])))
-            chain_ns = time.perf_counter_ns() - t0
-        self.pub_motor.publish(self._w_motor.fill(ns, np.array([v["theta"]]), np.array([thetadot]),
-                                                  np.array([tau_prev])))
-        self.pub_link.publish(self._w_link.fill(ns, np.array([v["q"]]), np.array([qdot]), np.array([tau_j])))
+        ns = r.stamp_ns
+        if out is not None and out.tau_m is not None:
+            g.admit(TorqueCommand(ns, out.tau_m), time.monotonic())
+        self.pub_motor.publish(self._w_motor.fill(ns, r.theta, r.thetadot, r.tau_m))
+        self.pub_link.publish(self._w_link.fill(ns, r.q, r.qdot, r.tau_j))
         self.counts["published"] += 1
-        g.k += 1
         if out is not None:
             imp, tq = self._direct
+            t0, chain_ns = res.read_ns, res.command_ns - res.read_ns
             if imp is not None:
                 imp.publish_output(ns, out.q_d, out.tau_d, out.tau_d_dot, t0, chain_ns)
             if out.tau_m is not None:
                 tq.publish_command(ns, out.tau_m, t0, chain_ns)
         return True
 
-    def _implausible(self, s: JointSample) -> str:
-        for k, x in s.values.items():
-            if not math.isfinite(x):
-                return f"{k} is not finite"
-        if self._q_prev is not None and abs(s.values["q"] - self._q_prev) > self.max_step:
-            return f"q jumped {s.values['q'] - self._q_prev:+.4g} rad in one cycle (limit {self.max_step:g})"
-        tj = s.values.get("tau_j")
-        if tj is not None and abs(tj) > self.tau_j_limit:
-            return f"|tau_j| = {abs(tj):.4g} Nm above {self.tau_j_limit:g}"
-        return ""
-
     # -- services -------------------------------------------------------------------------------
     def _run_handshake(self, what: str, timeout: float) -> tuple[bool, str]:
         with self._lock:
-            self._hs_result = None
-            steps = self.profile.handshake.get(what, ())
-            if what == "enable":
-                self.fault = ""
-                self._q_prev = None
-            self._handshake = (what, Handshake(steps, self.jb, time.monotonic))
+            self.joint.start_handshake(what)
         t0 = time.monotonic()
         while time.monotonic() - t0 < timeout:
-            r = self._hs_result
+            r = self.joint.handshake_result
             if r is not None and r[0] == what:
                 return r[1], r[2]
             time.sleep(0.005)
@@ -491,9 +411,7 @@ class HardwareNode(ManagedNode):
         return ok, ("enabled after the handshake" if ok else f"not enabled: {msg}")
 
     def _disable_now(self) -> str:
-        with self._lock:
-            self.enabled = False
-        if self.jb is None:
+        if self.joint is None:
             return "disabled: zero motor torque (the bus is closed)"
         timeout = sum(s.timeout_ms for s in self.profile.handshake.get("disable", ())) * 1e-3 + 0.5
         ok, msg = self._run_handshake("disable", timeout)
@@ -524,7 +442,7 @@ class HardwareNode(ManagedNode):
     # -- diagnostics --------------------------------------------------------------------------------
     def diagnostics(self) -> DiagnosticStatus:
         level, msg = DiagnosticStatus.OK, "enabled" if self.enabled else "disabled (zero torque)"
-        if not self._seen_joint:
+        if self.joint is None or not self.joint.seen:
             level, msg = DiagnosticStatus.WARN, "waiting for the joint to answer"
         if self.fault:
             level, msg = DiagnosticStatus.ERROR, f"fault: {self.fault}"
@@ -534,14 +452,16 @@ class HardwareNode(ManagedNode):
             level, msg = DiagnosticStatus.WARN, f"bus {self.jb.bus_state}"
         bus_state = self.jb.bus_state if self.jb is not None else "closed"
         vals = {"profile": self.profile.name, "lifecycle": lifecycle_state(self), "t": self.gate.stamp() * 1e-9,
-                "rate_hz": self.rate_hz, "enabled": self.enabled, "fault": self.fault, "bus_state": bus_state,
+                "rate_hz": self.rate_hz, "bus_utilization": round(self.bus_load.utilization(self.rate_hz), 3), "enabled": self.enabled, "fault": self.fault, "bus_state": bus_state,
                 "safe_torque_off": self.gate.sto or not self.enabled,
                 **self.gate.latency.percentiles_named("latency"), **self.gate.timing_counts(), **self.counts,
                 **self._pacer_stats(), **self._can_counts()}
         return status(self, level, msg, vals)
 
     def _can_counts(self) -> dict[str, Any]:
-        return {} if self.jb is None else {f"can_{k}": v for k, v in self.jb.counts.as_dict().items()}
+        if self.jb is None:
+            return {}
+        return {**self.joint.counts, **{f"can_{k}": v for k, v in self.jb.counts.as_dict().items()}}
 
     def _pacer_stats(self) -> dict[str, Any]:
         st = self.pacer.stats()
