@@ -30,6 +30,29 @@ def _row(rows: list[dict], **match) -> dict | None:
     return next((r for r in rows if all(r.get(k) == v for k, v in match.items())), None)
 
 
+def _hardware_why(runs: list[dict]) -> list[str]:
+    """Why the CAN rows miss at 3 kHz: the bus arithmetic of the profile, and the virtual
+    joint's own CPU time per cycle against the receive window."""
+    from svea_control.core.config import config_dir
+    from svea_control.hal.bus_load import bus_load
+    from svea_control.hal.profile import load_profile
+
+    b = bus_load(load_profile(config_dir() / "can" / "dlr_bench.yaml"))
+    out = [f"  The CAN rows: on a real 1 Mbit/s bus dlr_bench cannot run at 3 kHz whatever the host's speed: "
+           f"one cycle is {b.cycle_bits} bits with worst-case stuffing, {100 * b.utilization(3000.0):.0f} % of "
+           f"the bus, and the state needs {1e6 * b.state_time_s():.0f} us on the wire against a 200 us receive "
+           f"window; at most {b.max_rate_hz(0.6):.0f} Hz (`python -m svea_control.hal.bus_load dlr_bench "
+           "--rate 3000`). The buses here have no bit timing; there the cycles miss because the virtual "
+           "joint, written in Python, takes longer than the window to answer a sync"]
+    r = _row(runs, deployment="composed_hardware_process", rate_hz=3000.0)
+    if r is not None and r["cpu_percent"].get("virtual_joint"):
+        us = r["cpu_percent"]["virtual_joint"] * 1e-2 / 3000.0 * 1e6
+        out[-1] += (f": in its own process it used {r['cpu_percent']['virtual_joint']:.0f} % of a core, "
+                    f"{us:.0f} us of CPU per 333 us cycle (its plant, the frames, the UDP sockets)")
+    out[-1] += "."
+    return out
+
+
 def goals(ll: dict) -> list[str]:
     """The goals of the one-process work, checked against this run's rows."""
     fl, runs = ll["floor"], ll["runs"]
@@ -51,6 +74,7 @@ def goals(ll: dict) -> list[str]:
                    f"{r.get('stalls_over_5ms')} stalls over 5 ms (goal 0), busiest process {cpu:.0f} % of a core "
                    f"(goal < 50 %){plant_note if dep.startswith('composed') and 'hardware' not in dep else ''}: "
                    f"{'met' if ok else 'not met'}.")
+    out += _hardware_why(runs)
     r = _row(runs, deployment="split", rate_hz=3000.0)
     if r is not None and r.get("tau_d_age_p99_cycles") is not None:
         out.append(f"* split at 3 kHz: tau_d age p99 {r['tau_d_age_p99_cycles']:.0f} cycles (goal <= 3), torque "

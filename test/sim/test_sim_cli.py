@@ -122,7 +122,32 @@ def test_svea_law_on_sea_system_exits_2(capsys):
 def test_bad_kd_exits_2(capsys, kd):
     code, err = _exit_code(["collision", "--actuator", "svea", f"--kd={kd}", "--duration", "8"], capsys)
     assert code == 2
-    assert "K_d" in err
+    assert "--kd" in err and "> 0" in err
+
+
+@pytest.mark.parametrize("argv,names", [
+    (["fig9", "--duration", "nan"], "--duration"),
+    (["fig9", "--duration", "-1"], "--duration"),
+    (["fig9", "--duration", "0"], "--duration"),
+    (["run", "--duration", "nan"], "--duration"),
+    (["fig9", "--dt", "0"], "--dt"),
+    (["fig9", "--dt", "nan"], "--dt"),
+    (["fig9", "--sigma", ","], "--sigma"),
+    (["fig9", "--sigma", "5,inf"], "--sigma"),
+    (["fig9", "--ke", "-100", "--duration", "4"], "K_e"),
+    (["fig9", "--ke", "nan"], "--ke"),
+    (["sweep", "--ke", "-100", "--duration", "4"], "K_e"),
+    (["fig9", "--duration", "0.01"], "too short"),
+    (["fig9", "--duration", "1"], "too short"),
+    (["run", "--system", "missing.yaml"], "missing.yaml: no such config file"),
+    (["fig9", "--duration", "4", "--kj", "400", "--sigma", "8", "--json", "/proc/x/y.json"], "cannot write"),
+])
+def test_bad_arguments_exit_2_with_one_line(capsys, argv, names):
+    code, err = _exit_code(argv, capsys)
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert names in lines[-1] and "Traceback" not in err, err
+    assert "missing.yaml.yaml" not in err
 
 
 def test_bad_number_list_exits_2(capsys):

@@ -32,10 +32,33 @@ from .sweep import Example, grid_cells, run_cells
 
 
 def _floats(text: str) -> list[float]:
+    """One or more comma-separated finite numbers."""
     try:
-        return [float(v) for v in text.split(",") if v.strip()]
+        vals = [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+    if not vals or not all(math.isfinite(v) for v in vals):
+        raise argparse.ArgumentTypeError(f"expected one or more finite numbers, got {text!r}")
+    return vals
+
+
+def _finite(text: str) -> float:
+    """A finite number."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return v
+
+
+def _positive(text: str) -> float:
+    """A finite number > 0."""
+    v = _finite(text)
+    if not v > 0.0:
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return v
 
 
 def _jsonable(obj: Any) -> Any:
@@ -188,23 +211,25 @@ def build_parser() -> argparse.ArgumentParser:
 
     sw = sub.add_parser("sweep", help="Fig. 8: stability over (K_e, K_j, sigma)")
     sw.add_argument("--ideal", action="store_true", help="Sec. V-A ideal mode (exact signals, continuous rate)")
-    sw.add_argument("--ke", type=_floats, default=[100.0, 10000.0])
-    sw.add_argument("--kj", type=_floats, default=[100.0, 200.0, 300.0, 400.0, 500.0])
-    sw.add_argument("--sigma", type=_floats, default=[3.0, 4.0, 5.0, 6.0, 7.0, 8.0])
-    sw.add_argument("--duration", type=float, default=20.0, help="simulated seconds per cell")
-    sw.add_argument("--dt", type=float, default=5e-4, help="ideal: RK4 step; discrete: ignored (3 kHz)")
+    sw.add_argument("--ke", type=_floats, default=[100.0, 10000.0],
+                    help="environment stiffnesses K_e [Nm/rad] (0: none)")
+    sw.add_argument("--kj", type=_floats, default=[100.0, 200.0, 300.0, 400.0, 500.0],
+                    help="joint stiffnesses K_j [Nm/rad]")
+    sw.add_argument("--sigma", type=_floats, default=[3.0, 4.0, 5.0, 6.0, 7.0, 8.0], help="tuning parameters of (47)")
+    sw.add_argument("--duration", type=_positive, default=20.0, help="simulated seconds per cell")
+    sw.add_argument("--dt", type=_positive, default=5e-4, help="ideal: RK4 step; discrete: ignored (3 kHz)")
 
     f9 = sub.add_parser("fig9", help="Fig. 9: the borderline responses")
-    f9.add_argument("--kj", type=float, default=200.0)
-    f9.add_argument("--ke", type=float, default=10000.0)
-    f9.add_argument("--sigma", type=_floats, default=[5.0, 6.0, 7.0])
-    f9.add_argument("--duration", type=float, default=20.0)
-    f9.add_argument("--dt", type=float, default=5e-4)
+    f9.add_argument("--kj", type=_positive, default=200.0, help="joint stiffness K_j [Nm/rad]")
+    f9.add_argument("--ke", type=_finite, default=10000.0, help="environment stiffness K_e [Nm/rad] (0: none)")
+    f9.add_argument("--sigma", type=_floats, default=[5.0, 6.0, 7.0], help="tuning parameters of (47)")
+    f9.add_argument("--duration", type=_positive, default=20.0, help="simulated seconds")
+    f9.add_argument("--dt", type=_positive, default=5e-4, help="RK4 step [s]")
 
     co = sub.add_parser("collision", help="Sec. V-B main scenario (Fig. 12/13)")
     co.add_argument("--actuator", choices=("sea", "svea"), required=True)
-    co.add_argument("--kd", type=float, default=None, help="impedance damping K_d (default: the config's)")
-    co.add_argument("--sigma", dest="sigma_override", type=float, default=None, help="override sigma")
+    co.add_argument("--kd", type=_positive, default=None, help="impedance damping K_d (default: the config's)")
+    co.add_argument("--sigma", dest="sigma_override", type=_positive, default=None, help="override sigma")
 
     ru = sub.add_parser("run", help="any system/controller/scenario YAML combination")
     ru.add_argument("--ideal", action="store_true")
@@ -218,7 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--controller", default=None if sp is not ru else "sim_svea_tc_df",
                         help="controller YAML (path or name under config/controllers)")
         sp.add_argument("--scenario", default="main", help="scenario YAML (path or name under config/scenarios)")
-        sp.add_argument("--duration", type=float, default=None, help="override the scenario duration [s]")
+        sp.add_argument("--duration", type=_positive, default=None, help="override the scenario duration [s]")
     for sp in (sw, f9, co, ru):
         sp.add_argument("--json", metavar="PATH", default=None, help="write the JSON summary ('-': stdout)")
         sp.add_argument("--plot", metavar="PNG", default=None, help="write the figure")
@@ -235,6 +260,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         COMMANDS[a.command](a)
     except ConfigError as exc:
         parser.exit(2, f"svea-sim: error: {exc}\n")
+    except OSError as exc:   # an output path that cannot be written
+        parser.exit(2, f"svea-sim: error: cannot write {exc.filename or ''}: {exc.strerror or exc}\n")
     return 0
 
 

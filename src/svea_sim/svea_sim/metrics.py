@@ -26,7 +26,10 @@ def window_envelope(t: np.ndarray, y: np.ndarray, window: float) -> tuple[np.nda
     return centres, yy.max(axis=1)
 
 
-def growth_rate(t: np.ndarray, y: np.ndarray, window: float = 0.5, floor: float = 1e-12) -> np.ndarray:
+GROWTH_WINDOW_S = 0.5   # envelope window of growth_rate [s]
+
+
+def growth_rate(t: np.ndarray, y: np.ndarray, window: float = GROWTH_WINDOW_S, floor: float = 1e-12) -> np.ndarray:
     """Exponential growth rate [1/s] of the envelope of y (K, N), per column.
 
     A least-squares line through log(envelope) over the later half of the windows

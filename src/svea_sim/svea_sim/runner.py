@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from svea_control.core import ImpedanceGains, exact_check, make_gravity, sufficient_condition
-from svea_control.core.config import ControllerConfig, SystemConfig, config_dir, load_controller, load_system
+from svea_control.core.config import ControllerConfig, SystemConfig, load_controller, load_system, resolve_config
 from svea_control.core.tuning import gains_from_sigma
 
 from .metrics import collision_verdict
@@ -40,16 +40,8 @@ class Setup:
 
 def load_setup(system: str | Path, controller: str | Path, scenario: str | Path) -> Setup:
     """Load the three YAML files (paths, or names relative to the config folder)."""
-    root = config_dir()
-
-    def resolve(p: str | Path, sub: str) -> Path:
-        p = Path(p)
-        if p.exists():
-            return p
-        cand = root / sub / p
-        return cand if cand.exists() else (root / sub / f"{p}.yaml")
-
-    sys_p, ctl_p, scn_p = resolve(system, "systems"), resolve(controller, "controllers"), resolve(scenario, "scenarios")
+    sys_p, ctl_p, scn_p = (resolve_config(system, "systems"), resolve_config(controller, "controllers"),
+                           resolve_config(scenario, "scenarios"))
     s = load_system(sys_p)
     c = load_controller(ctl_p, s.actuator)
     return Setup(s, c, load_scenario(scn_p, s.n), {"system": sys_p.name, "controller": ctl_p.name,

@@ -7,17 +7,22 @@ simulated at once as one N-joint system (the core is vectorised over joints).
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
-from svea_control.core import ActuatorParams, ImpedanceGains, gains_from_sigma, sufficient_condition
+from svea_control.core import ActuatorParams, ConfigError, ImpedanceGains, gains_from_sigma, sufficient_condition
+from svea_control.core.params import check_range
 
-from .metrics import growth_rate
+from .metrics import GROWTH_WINDOW_S, growth_rate
 from .plant import Environment, PlantParams
 from .scenario import Scenario, Step
 from .simulator import ProgressFn, SimResult, Simulation
+
+
+MIN_WINDOWS = 8   # envelope windows a growth-rate verdict needs
 
 
 @dataclass(frozen=True)
@@ -46,6 +51,7 @@ def build_cells(cells: Sequence[tuple[float, float, float]], ex: Example = Examp
     K_j = np.array([c[1] for c in cells])
     sig = np.array([c[2] for c in cells])
     act = ActuatorParams.create(B=ex.B, K_j=K_j, D_j=ex.D_j, n=n)
+    check_range("environment.K_e", K_e, ge=0.0)   # 0: no environment
     env = Environment(np.zeros(n), K_e, np.zeros(n), np.ones(n), bilateral=True)
     plant = PlantParams(np.full(n, ex.M), np.full(n, ex.D_l), np.zeros(n), np.zeros(n), 1e-3, env)
     imp = ImpedanceGains.create(ex.K_p, ex.K_d, n=n)
@@ -59,7 +65,13 @@ def run_cells(cells: Sequence[tuple[float, float, float]], *, duration: float = 
               ex: Example = Example(), ideal: bool = True,
               progress: ProgressFn | None = None) -> tuple[list[dict], SimResult]:
     """Simulate the cells (ideal mode, or the discrete 3 kHz controller on exact
-    encoders); the verdict is the sign of the measured growth rate of |qdot|."""
+    encoders); the verdict is the sign of the measured growth rate of |qdot|, fitted
+    over envelope windows, so ``duration`` must hold at least MIN_WINDOWS of them."""
+    if not duration >= MIN_WINDOWS * GROWTH_WINDOW_S:
+        raise ConfigError("duration", f"{duration:g} s is too short for a growth rate: it is fitted over "
+                                      f"{GROWTH_WINDOW_S:g} s windows, give at least {MIN_WINDOWS * GROWTH_WINDOW_S:g} s")
+    if not (dt > 0.0 and math.isfinite(dt)):
+        raise ConfigError("dt", f"must be a finite step > 0 [s], got {dt!r}")
     sim, scen = build_cells(cells, ex)
     scen = scen.with_duration(duration)
     if ideal:

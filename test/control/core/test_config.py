@@ -197,3 +197,26 @@ def test_missing_file_and_bad_yaml(tmp_path):
     expect("nope.yaml", load_system, tmp_path / "nope.yaml")
     expect("cfg.yaml", load_system, write(tmp_path, "actuator: [1, 2\n"))
     expect("cfg.yaml", load_system, write(tmp_path, "- 1\n- 2\n"))
+
+
+def test_strings_are_not_numbers():
+    from svea_control.core.params import as_joint_array
+    for bad in ("400", ["400"], [1.0, "2"], b"1"):
+        with pytest.raises(ConfigError, match="K_j"):
+            as_joint_array("actuator.K_j", bad, 1)
+
+
+def test_delay_samples_must_be_an_integer():
+    from svea_control.core.config import signal_from_dict
+    assert signal_from_dict({"rate_hz": 3000.0, "delay_samples": 1}).delay_samples == 1
+    for bad in (1.0, True, 2, "1"):
+        with pytest.raises(ConfigError, match="delay_samples"):
+            signal_from_dict({"rate_hz": 3000.0, "delay_samples": bad})
+
+
+def test_a_file_that_is_not_utf8_is_a_config_error(tmp_path):
+    from svea_control.core.config import load_yaml
+    p = tmp_path / "latin1.yaml"
+    p.write_bytes("name: m\xf6tor\n".encode("latin-1"))
+    with pytest.raises(ConfigError, match="not UTF-8"):
+        load_yaml(p)

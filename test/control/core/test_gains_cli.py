@@ -138,3 +138,15 @@ def test_subprocess_json_stdout_and_bad_input():
     p = _run(["check", "--actuator", "svea", "--B", "1.62", "--Kj", "200", "--Dj", "0", "--Kp", "100",
               "--Kd", "20", "--sigma", "6"])
     assert p.returncode == 2 and "--Dj" in p.stderr
+
+
+@pytest.mark.parametrize("extra,names", [
+    (["--sigma", "1e120"], "--sigma"),                              # gains overflow: blamed on --sigma, not --Li
+    (["--sigma", "6", "--json", "/nonexistent/dir/v.json"], "cannot write /nonexistent/dir/v.json"),
+])
+def test_bad_input_exits_2_naming_what_is_wrong(capsys, extra, names):
+    with pytest.raises(SystemExit) as ei:
+        main([*BASE, *extra])
+    err = capsys.readouterr().err
+    assert ei.value.code == 2 and names in err.strip().splitlines()[-1], err
+    assert "--Li" not in err and "Traceback" not in err

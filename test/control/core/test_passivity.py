@@ -536,3 +536,19 @@ def test_multi_joint_verdicts_are_per_joint():
     tg2 = gains_from_sigma("svea_tc_df", act, [6.0, 8.0])     # 64 - 8 - 45 > 0
     assert sufficient_condition(act, imp, tg2).satisfied
     assert exact_check(act, imp, tg2).positive_real
+
+
+def test_sea_conditions_are_not_claimed_for_a_viscous_joint():
+    """(25)-(27) are derived for D_j = 0: on a joint with D_j > 0 the SEA TC-DF gets no
+    verdict from them, and the guard refuses it (unless allow_unsafe_gains)."""
+    from svea_control.core import ActuatorParams, ImpedanceGains, gains_from_sigma, sufficient_condition
+    from svea_control.core.guard import check_gains
+
+    act = ActuatorParams.create(B=1.62, K_j=400.0, D_j=10.0)
+    imp = ImpedanceGains.create(100.0, 20.0)
+    tg = gains_from_sigma("sea_tc_df", act, 21.5443)
+    c = sufficient_condition(act, imp, tg)
+    assert not c.satisfied and "derived for D_j = 0" in c.reason() and "D_j = 10" in c.reason()
+    v = check_gains(act, imp, tg)
+    assert not v.accepted and "svea_tc_df" in v.reason
+    assert check_gains(act, imp, tg, allow_unsafe=True).accepted

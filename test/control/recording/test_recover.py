@@ -54,3 +54,13 @@ def test_not_mcap_is_refused(tmp_path) -> None:
         recover(f, tmp_path / "y.mcap")
     with pytest.raises(RecoveryError, match="different file"):
         recover(f, f)
+
+
+def test_an_output_that_cannot_be_written_is_refused_by_name(tmp_path, full_file, capsys) -> None:
+    from svea_control.cli.mcap_tool import main
+    bad = tmp_path / "no" / "such" / "dir" / "out.mcap"
+    with pytest.raises(RecoveryError, match="cannot write the output"):
+        recover(full_file, bad)
+    assert main(["recover", str(full_file), "-o", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(bad) in err and "Traceback" not in err

@@ -142,8 +142,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     else:
         print(_summary(result))
         if args.json:
-            with open(args.json, "w") as fh:
-                json.dump(result, fh, indent=2)
+            try:
+                with open(args.json, "w") as fh:
+                    json.dump(result, fh, indent=2)
+            except OSError as exc:
+                parser.exit(2, f"svea-gains: error: --json: cannot write {args.json}: {exc.strerror or exc}\n")
     if args.strict and not result["sufficient_condition"]:
         return 1
     return 0

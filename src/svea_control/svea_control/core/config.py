@@ -26,9 +26,11 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     """Read one YAML mapping; a missing file or a non-mapping is a ConfigError."""
     p = Path(path)
     try:
-        text = p.read_text()
+        text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise ConfigError(str(p), f"cannot read config file: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(str(p), f"not UTF-8 text (byte 0x{exc.object[exc.start]:02X} at offset {exc.start})") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:

@@ -38,7 +38,8 @@ def as_joint_array(name: str, value: ArrayLike, n: int | None = None) -> np.ndar
     A scalar is broadcast to ``n`` joints.  NaN/inf, non-numbers and a wrong
     length raise :class:`ConfigError` naming ``name``.
     """
-    if isinstance(value, bool):
+    if isinstance(value, (bool, str, bytes)) or (isinstance(value, (list, tuple)) and
+                                                 any(isinstance(v, (bool, str, bytes)) for v in value)):
         raise ConfigError(name, f"expected a number or list of numbers, got {value!r}")
     try:
         arr = np.atleast_1d(np.asarray(value, dtype=float))
@@ -291,7 +292,8 @@ class SignalChainParams:
                 if v >= nyquist:
                     raise ConfigError(f"signal.{name}",
                                       f"cut-off {v:g} Hz must be below the Nyquist frequency {nyquist:g} Hz")
-        if self.delay_samples not in (0, 1) or isinstance(self.delay_samples, bool):
+        if (isinstance(self.delay_samples, bool) or not isinstance(self.delay_samples, (int, np.integer))
+                or self.delay_samples not in (0, 1)):
             raise ConfigError("signal.delay_samples", f"must be 0 or 1, got {self.delay_samples!r}")
 
     @property

@@ -71,6 +71,11 @@ def sufficient_condition(actuator: ActuatorParams, impedance: ImpedanceGains,
     K_p, K_d = impedance.K_p, impedance.K_d
     L_d, L_p, L_i = _effective_df(law, torque)
     conds: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    if law == "sea_tc_df" and np.any(D_j > 0.0):
+        j = int(np.flatnonzero(D_j > 0.0)[0])
+        return ConditionReport(law, False, -math.inf, "none", {}, {},
+                               note=f"(25)-(27) are derived for D_j = 0, and joint {j} has D_j = {float(D_j[j]):g}: "
+                                    "use svea_tc_df with (39), or judge the loop by exact_check")
     if law == "sea_tc_df":
         pos25 = K_j * L_d * L_p
         conds["(25)"] = (pos25 - L_i, pos25)

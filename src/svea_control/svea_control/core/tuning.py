@@ -27,8 +27,19 @@ def gains_from_sigma(
       L_p = 2 sigma/K_j, L_i = sigma^2/K_j, which with an ideal velocity servo places
       a double torque-loop pole at -sigma.
     """
+    s = as_joint_array("torque.sigma", sigma, actuator.n)
+    try:
+        with np.errstate(over="ignore"):
+            return _from_sigma(law, actuator, s, P_w, I_w, load_comp, gravity_ff)
+    except ConfigError as exc:
+        if not exc.name.startswith("torque.L_"):
+            raise
+        raise ConfigError("torque.sigma", f"{s.tolist()} gives {exc.name} that {exc.message}") from None
+
+
+def _from_sigma(law: str, actuator: ActuatorParams, s: np.ndarray, P_w: ArrayLike | None, I_w: ArrayLike | None,
+                load_comp: float, gravity_ff: bool) -> TorqueGains:
     n = actuator.n
-    s = as_joint_array("torque.sigma", sigma, n)
     check_range("torque.sigma", s, gt=0.0)
     K_j, D_j = actuator.K_j, actuator.D_j
     kw = dict(load_comp=load_comp, gravity_ff=gravity_ff, sigma=s, n=n)

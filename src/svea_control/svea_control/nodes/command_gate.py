@@ -72,6 +72,15 @@ class CommandGate:
                 self.standby = False
                 self.k_first = self.k
 
+    def answered_in_process(self, cmd: TorqueCommand, latency_s: float) -> None:
+        """A command computed in this process for the state it answers (composed): kept as
+        the newest, and timed by the chain (state in to command ready), not by arrival."""
+        with self.lock:
+            self.answered.add(cmd.stamp_ns)
+            self.counts["answers"] += 1
+            self.latency.add(latency_s)
+        self.admit(cmd, time.monotonic())
+
     def select(self, latest_k: int) -> np.ndarray | None:
         """The command to apply now, when the newest published state is cycle ``latest_k``:
         zeros in standby, None when the newest command is stale (answers a state more than

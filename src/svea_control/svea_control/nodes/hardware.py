@@ -368,13 +368,12 @@ class HardwareNode(ManagedNode):
                 res = self.cycle.step()
                 r, out = (None, None) if res is None else (res.reading, res.out)
             g.k = j.k
-            if r is not None:
-                g.published(r.stamp_ns)
-        if r is None:
-            return True
+            if r is None:
+                return True
+            if out is not None and out.tau_m is not None:
+                g.answered_in_process(TorqueCommand(r.stamp_ns, out.tau_m), (res.command_ns - res.read_ns) * 1e-9)
+            g.published(r.stamp_ns)
         ns = r.stamp_ns
-        if out is not None and out.tau_m is not None:
-            g.admit(TorqueCommand(ns, out.tau_m), time.monotonic())
         self.pub_motor.publish(self._w_motor.fill(ns, r.theta, r.thetadot, r.tau_m))
         self.pub_link.publish(self._w_link.fill(ns, r.q, r.qdot, r.tau_j))
         self.counts["published"] += 1

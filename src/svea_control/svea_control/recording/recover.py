@@ -50,7 +50,12 @@ def recover(src: str | Path, dst: str | Path) -> RecoveryReport:
         fin = open(src, "rb")
     except OSError as exc:
         raise RecoveryError(f"{src}: {exc.strerror}") from exc
-    with fin, open(dst, "wb") as fout:
+    try:
+        fout = open(dst, "wb")
+    except OSError as exc:
+        fin.close()
+        raise RecoveryError(f"{dst}: cannot write the output: {exc.strerror}") from exc
+    with fin, fout:
         w = Writer(fout, compression=CompressionType.ZSTD)
         started = False
         try:
