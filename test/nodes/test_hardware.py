@@ -107,22 +107,29 @@ class Graph:
             print(self.procs.describe())
             raise
 
-    def step_response(self, lead: int, cycles: int) -> np.ndarray:
-        """q over ``cycles`` from a q_d step to -0.2 that is scheduled ``lead`` cycles ahead,
-        once the impedance node subscribes q_d and reports (the set-point is sent again
-        until the impedance node has it).  Index 0 is the cycle of the step."""
+    def send_setpoint(self, lead: int) -> int:
+        """A q_d step to -0.2 scheduled ``lead`` cycles ahead, sent until the impedance node
+        has it (a message sent before the subscription matched is lost); its cycle."""
         wait_for(lambda: self.qd.get_subscription_count() >= 1 and self.ros.diag_of(IMP) is not None, 30.0, 0.05,
                  "the impedance node to subscribe q_d and report")
+        seen = (self.ros.diag_of(IMP) or {}).get("setpoints", 0)
         k_step = self.last_k() + lead
         msg = TimedSetpoint(int(round(k_step * 1e9 / RATE)), np.array([-0.2])).to_msg(["joint1"], "position")
 
         def taken() -> bool:
-            if (self.ros.diag_of(IMP) or {}).get("setpoints", 0) >= 1:
+            if (self.ros.diag_of(IMP) or {}).get("setpoints", 0) > seen:
                 return True
             self.qd.publish(msg)
             return False
         self.qd.publish(msg)
         wait_for(taken, 10.0, 0.3, "the impedance node to take the q_d step")
+        return k_step
+
+    def step_response(self, lead: int, cycles: int) -> np.ndarray:
+        """q over ``cycles`` from a q_d step to -0.2 that is scheduled ``lead`` cycles ahead,
+        once the impedance node subscribes q_d and reports (the set-point is sent again
+        until the impedance node has it).  Index 0 is the cycle of the step."""
+        k_step = self.send_setpoint(lead)
         assert self.last_k() < k_step, "the step was not scheduled ahead of time"
         self.wait_k(k_step + cycles, timeout=cycles / RATE * 4 + 20)
         q = {k_of(m): m.position[0] for _, m in self.ros.snapshot(self.link)}
@@ -172,7 +179,7 @@ def test_enable_only_through_the_handshake_and_watchdog(domain, procs, ros, tmp_
     assert all(m.effort[0] == 0.0 for _, m in ros.snapshot(g.motor))
     res = call(ros, f"{HW}/enable")
     assert res.success and res.message == "enabled after the handshake"
-    g.qd.publish(TimedSetpoint(0, np.array([-0.2])).to_msg(["joint1"], "position"))
+    g.send_setpoint(0)
     k1 = g.last_k() + 100
     g.wait_k(k1)
     assert max(abs(m.effort[0]) for _, m in ros.snapshot(g.motor)) > 1.0

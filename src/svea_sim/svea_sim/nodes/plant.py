@@ -14,14 +14,13 @@ Modes (parameter ``mode``):
 * ``realtime``: fixed rate against the wall clock (sleep, then spin for the last
   ``spin_margin_us``), applying the newest command.  Commands are counted as on
   time (arrived before the next tick), late (arrived after it; used if still the
-  newest and at most ``max_command_age`` cycles old) or missing.  The period a
-  command is applied over is integrated as soon as the command answering the
-  newest state arrives, so that at the tick the next state is only published (the
-  RK4 sub-steps take about a quarter of the period at 500 Hz-3 kHz here, and used to
-  delay every state by that much); without an answer by the tick, the period is
-  integrated at the tick with the command rule's choice.  Either way the same
-  command is applied over the same period: the trajectory does not change
-  (``integrate_on_answer: false`` integrates at every tick, the old behaviour).
+  newest and at most ``max_command_age`` cycles old) or missing.  The cycle is the
+  stack's :class:`~svea_control.runtime.ControlCycle`, whose controller is the graph:
+  the state is published, and the period is integrated as soon as the command
+  answering it arrives, so that at the tick the next state is only published; without
+  an answer by the tick, the period is integrated then with the command rule's choice.
+  Either way the same command is applied over the same period
+  (``integrate_on_answer: false`` always waits for the tick).
 
 Command rule: a command whose stamp is older than ``max_command_age`` cycles is
 refused (counted as stale); a malformed command (wrong length, NaN, |tau_m| above
@@ -53,7 +52,7 @@ from svea_control.nodes.common import declare, diagnostics_msg, main_for, print_
 from svea_control.nodes.command_gate import CommandGate
 from svea_control.nodes.lifecycle import SUCCESS, ManagedNode, bring_up, declare_autostart, lifecycle_state
 from svea_control.rt import RealtimeError
-from svea_control.runtime import ControlCycle, ControllerChain, JointReading, Pacer
+from svea_control.runtime import ChainOutput, ControlCycle, ControllerChain, JointReading, Pacer
 from svea_msgs_py import qos, topics
 from svea_msgs_py.convert import JointStateWriter, MessageError, TimedSetpoint, TorqueCommand, ns_to_stamp
 
@@ -219,11 +218,9 @@ class PlantNode(ManagedNode):
         self._answer = threading.Event()    # realtime: the command answering the newest state is in
         self._newest_ns = -1                # stamp of the newest published state
         self.min_subscribers = int(g["min_subscribers"])
-        self._started = False
         self._direct: tuple[Any, Any] | None = None
         self.pacer: Pacer | None = None
         self._direct_trigger = self.get_parameter("trigger").value == "direct"
-        self._lockstep_timer = None
         self.transition_error = ""
         self.sto = True                     # inactive until activated: zero torque
         self.get_logger().info(f"plant ready: {self.mode} at {self.rate_hz:g} Hz, {self.substeps} RK4 sub-steps")
@@ -237,9 +234,8 @@ class PlantNode(ManagedNode):
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.sto = False
         self._last_good_k = self.k
-        if self._thread is None and self._lockstep_timer is None:
+        if self._thread is None:
             self._start_cycle()
-        self._wait_start = time.monotonic()
         return SUCCESS
 
     def _torque_off(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -260,12 +256,8 @@ class PlantNode(ManagedNode):
                 raise RuntimeError("trigger: direct, but no controllers attached (run it in control_node)")
             self._thread = threading.Thread(target=self._direct_loop, name="plant-direct", daemon=True)
             self._thread.start()
-        elif self.mode == "lockstep":
-            self._wait_start = time.monotonic()
-            self._lockstep_timer = self.create_timer(0.05, self._lockstep_watchdog)
-            self._lockstep_watchdog()
         else:
-            self._thread = threading.Thread(target=self._realtime_loop, name="plant-rt", daemon=True)
+            self._thread = threading.Thread(target=self._topic_loop, name=f"plant-{self.mode}", daemon=True)
             self._thread.start()
 
     def _stop_cycle(self) -> None:
@@ -273,9 +265,6 @@ class PlantNode(ManagedNode):
         if self._thread is not None:
             self._thread.join(timeout=2.0)
             self._thread = None
-        if self._lockstep_timer is not None:
-            self.destroy_timer(self._lockstep_timer)
-            self._lockstep_timer = None
         self.sto = True
 
     # -- inputs ---------------------------------------------------------------------------------
@@ -303,9 +292,7 @@ class PlantNode(ManagedNode):
             self.get_logger().warning(f"motor_torque_cmd refused: {exc}", throttle_duration_sec=1.0)
             return
         self.gate.admit(cmd, now)
-        if self.mode == "lockstep":
-            self._lockstep_step(cmd)
-        elif cmd.stamp_ns == self._newest_ns:
+        if cmd.stamp_ns == self._newest_ns:
             self._answer.set()
 
     # -- the cycle ---------------------------------------------------------------------------------
@@ -340,11 +327,6 @@ class PlantNode(ManagedNode):
                 self.tau_ext = self._tau_ext_events.pop(0)[2]
         return self.tau_ext
 
-    def _advance(self, tau_m: np.ndarray) -> None:
-        """Apply tau_m (saturated as the motor would) over one period and move to k+1."""
-        self.joint.write(tau_m)
-        self._advanced()
-
     def _advanced(self) -> None:
         """Bookkeeping after the joint was written (it is at k + 1 now)."""
         self.k += 1
@@ -362,12 +344,12 @@ class PlantNode(ManagedNode):
             self.get_logger().error(f"watchdog: no acceptable command for {self.watchdog_cycles} cycles: "
                                     "safe torque off (call ~/enable to resume)")
 
-    def _realtime_loop(self) -> None:
+    def _topic_loop(self) -> None:
         try:
-            self._realtime_cycles()
+            self._topic_cycles()
         except Exception as exc:  # noqa: BLE001 - the context goes away under us at shutdown
             if not self._stop.is_set() and rclpy.ok():
-                self.get_logger().error(f"real-time loop stopped: {exc!r}")
+                self.get_logger().error(f"{self.mode} loop stopped: {exc!r}")
                 raise
 
     def _start_pacer(self) -> Pacer:
@@ -385,35 +367,79 @@ class PlantNode(ManagedNode):
         self.pacer = pacer
         return pacer
 
-    def _realtime_cycles(self) -> None:
-        pacer = self._start_pacer()
+    def _topic_cycles(self) -> None:
+        """The separate deployment's cycle: the stack's ControlCycle on this plant, whose
+        controller is the graph (:meth:`_answer_by_topic`).  The command rule's choice, or
+        zero, is held over each period (the gate holds the newest command max_command_age
+        cycles itself).  Realtime it is paced at rate_hz; lockstep each period waits for
+        its answer."""
+        pacer = self._start_pacer() if self.mode == "realtime" else None
+        cycle = ControlCycle(self.joint, _TopicController(self, pacer), max_hold=0)
         try:
             while self.pub_link.get_subscription_count() < self.min_subscribers and not self._stop.is_set():
                 time.sleep(0.01)
-            pacer.t_next = time.monotonic()
-            self._publish_state()
+            if pacer is not None:
+                pacer.t_next = time.monotonic()
             while not self._stop.is_set() and not self.finished:
-                # the answer to the state just published, before the tick: integrate now
-                early = self.integrate_on_answer and self._answer.wait(
-                    max(0.0, pacer.t_next + self.T - pacer.spin - time.monotonic()))
-                if early:
-                    self.counts["integrated_on_answer"] += 1
-                    self._cycle_period()
-                if pacer.wait() > self.T:
-                    self.counts["overruns"] += 1
-                if not early:
-                    self._cycle_period()
-                self._publish_state()
-                pacer.slack()
+                cycle.sto = self.sto
+                cycle.step()          # publish state k, wait for its answer, integrate the period
+                self._advanced()
+                if pacer is not None:
+                    pacer.slack()
+                    if pacer.wait() > self.T:
+                        self.counts["overruns"] += 1
+            if self.finished and pacer is not None:
+                self._publish_state()   # realtime: the final state too (lockstep: only states that get answers)
         finally:
-            pacer.stop()
+            if pacer is not None:
+                pacer.stop()
         self.get_logger().info(f"plant finished at t = {self.stamp() * 1e-9:.3f} s")
 
-    def _cycle_period(self) -> None:
-        """Apply the command rule's choice over the period after the newest state."""
+    def _answer_by_topic(self, r: JointReading, pacer: Pacer | None) -> np.ndarray | None:
+        """Publish state ``r``, wait for the command answering it, then the command rule's
+        choice (None: stale).
+
+        Realtime: until it arrives (with ``integrate_on_answer``) or the next tick; the last
+        ``spin_margin_us`` are spun, so that an answer arriving then still counts and the
+        next state goes out on time.  Lockstep: :meth:`_wait_lockstep`."""
+        self._answer.clear()
+        self._newest_ns = r.stamp_ns
+        self.gate.published(r.stamp_ns)
+        self._publish_reading(r)
+        if pacer is None:
+            self._wait_lockstep(r)
+        else:
+            tick = pacer.t_next + self.T
+            if self.integrate_on_answer and self._answer.wait(max(0.0, tick - pacer.spin - time.monotonic())):
+                self.counts["integrated_on_answer"] += 1
+            else:
+                while time.monotonic() < tick and not (self.integrate_on_answer and self._answer.is_set()):
+                    time.sleep(0)
         tau = self._select_command()
         self._watchdog(tau is not None)
-        self._advance(np.zeros(self.n) if self.sto or tau is None else tau)
+        if self.sto:          # also when it tripped while this cycle waited
+            return np.zeros(self.n)
+        return tau
+
+    def _wait_lockstep(self, r: JointReading) -> None:
+        """Lockstep: wait for the answer to ``r`` with no deadline, publishing it again every
+        50 ms (it may have gone out before every peer was matched).  A dead controller (no
+        answer within ``lockstep_timeout`` once the first command came) trips safe torque
+        off; the plant then coasts with tau_m = 0, one period per period of wall time, so
+        that the joint comes to rest."""
+        t0 = last = time.monotonic()
+        while not self._stop.is_set():
+            coasting = self.sto and not self.standby
+            if self._answer.wait(self.T if coasting else 0.01) or coasting:
+                return
+            now = time.monotonic()
+            if now - last > 0.05:
+                self._publish_reading(r)
+                last = now
+            if not self.standby and not self.sto and now - t0 > self.lockstep_timeout:
+                self.sto = True
+                self.counts["watchdog_trips"] += 1
+                self.get_logger().error("watchdog: no command in lockstep_timeout: safe torque off")
 
     # direct (composed in one process) ---------------------------------------------------------------
     def attach(self, impedance: Any, torque: Any) -> None:
@@ -488,46 +514,6 @@ class PlantNode(ManagedNode):
             if pacer is not None:
                 pacer.stop()
 
-    # lockstep --------------------------------------------------------------------------------------
-    def _lockstep_step(self, cmd: TorqueCommand) -> None:
-        if cmd.stamp_ns != self.stamp() or self.finished:
-            return
-        tau = np.zeros(self.n) if self.sto else cmd.tau_m
-        self.counts["on_time"] += 1
-        self._last_good_k = self.k
-        self._advance(tau)
-        self._wait_start = time.monotonic()
-        if not self.finished:
-            self._publish_state()
-
-    def _lockstep_watchdog(self) -> None:
-        """Timer: a dead controller trips the watchdog; the plant then coasts at the
-        nominal rate with tau_m = 0 (safe torque off) so that the joint comes to rest."""
-        if self.finished:
-            return
-        if not self._started:
-            if self.pub_link.get_subscription_count() < self.min_subscribers:
-                return
-            self._started = True
-            self._wait_start = time.monotonic()
-            self._publish_state()
-            return
-        if not self.sto and time.monotonic() - self._wait_start > 0.05:
-            self._publish_state()  # the state may have gone out before every peer was matched
-        if self.standby:
-            return
-        if not self.sto and time.monotonic() - self._wait_start > self.lockstep_timeout:
-            self.sto = True
-            self.counts["watchdog_trips"] += 1
-            self.get_logger().error("watchdog: no command in lockstep_timeout: safe torque off")
-        if self.sto:
-            steps = max(1, int(round(0.05 * self.rate_hz)))
-            for _ in range(steps):
-                self._advance(np.zeros(self.n))
-                if self.finished:
-                    break
-            self._publish_state()
-
     # -- services / diagnostics ------------------------------------------------------------------------
     def _srv_enable(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
         if lifecycle_state(self) != "active":
@@ -537,7 +523,6 @@ class PlantNode(ManagedNode):
             self.cycle.sto = False
         self.sto = False
         self._last_good_k = self.k
-        self._wait_start = time.monotonic()
         res.success, res.message = True, "safe torque off cleared"
         return res
 
@@ -581,6 +566,18 @@ class PlantNode(ManagedNode):
             self._thread.join(timeout=2.0)
         print_summary(self, {"t": self.stamp() * 1e-9, "safe_torque_off": self.sto,
                              **self.latency.percentiles_named("latency"), **self.timing_counts()})
+
+
+class _TopicController:
+    """The controllers of the separate deployment, seen from the plant's cycle: the state
+    goes out by topic and the command comes back by topic (:meth:`PlantNode._answer_by_topic`)."""
+
+    def __init__(self, node: PlantNode, pacer: Pacer) -> None:
+        self.node, self.pacer = node, pacer
+
+    def update(self, r: JointReading) -> ChainOutput:
+        tau = self.node._answer_by_topic(r, self.pacer)
+        return ChainOutput(None, None, None, None, tau)   # type: ignore[arg-type]
 
 
 def main(args: Sequence[str] | None = None) -> int:
