@@ -34,7 +34,7 @@ SRC_FILES := $(shell find src $(wildcard config) \
 	\( -name __pycache__ -o -name '*.egg-info' -o -path 'src/*/build' \) -prune \
 	-o \( -type f -o -type d \) -print 2>/dev/null)
 
-.PHONY: bootstrap test demo build bench clean
+.PHONY: bootstrap test demo build bench sigint-stress clean
 
 bootstrap: $(VENV)/.pkgs-stamp
 
@@ -90,6 +90,12 @@ bench: bootstrap
 	$(VPY) bench/loop_latency.py
 	$(VPY) bench/recorder_throughput.py
 	$(VPY) bench/report.py
+
+# Every node and deployment ends on SIGINT within 2 s, 20 rounds each, with one core kept
+# busy by a process this target starts and ends (by PID).
+sigint-stress: bootstrap
+	@python3 -c 'while True: pass' & B=$$!; \
+		SVEA_SIGINT_ROUNDS=20 $(VPY) -m pytest -q test/nodes/test_sigint.py; rc=$$?; kill $$B; exit $$rc
 
 clean:
 	rm -rf build install log runs $(VENV)/.deps-stamp $(VENV)/.pkgs-stamp

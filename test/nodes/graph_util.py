@@ -106,10 +106,10 @@ class Procs:
                    PYTHONUNBUFFERED="1")
         return env
 
-    def start(self, name: str, module: str, ros_args: Sequence[str] = ()) -> Proc:
+    def start(self, name: str, module: str, ros_args: Sequence[str] = (), flags: Sequence[str] = ()) -> Proc:
         log = self.logdir / f"{name}.log"
         fh = open(log, "w")
-        cmd = [sys.executable, "-m", module, "--ros-args", *ros_args]
+        cmd = [sys.executable, "-m", module, *flags, "--ros-args", *ros_args]
         try:
             p = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=self.env())
         finally:

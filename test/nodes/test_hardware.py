@@ -183,6 +183,9 @@ def test_enable_only_through_the_handshake_and_watchdog(domain, procs, ros, tmp_
     k1 = g.last_k() + 100
     g.wait_k(k1)
     assert max(abs(m.effort[0]) for _, m in ros.snapshot(g.motor)) > 1.0
+    # the watchdog bound below is counted from the last command this test saw (its reader
+    # can match the torque node's publisher late when the machine is loaded)
+    wait_for(lambda: len(ros.snapshot(g.cmds)) > 0, 30.0, 0.05, "the test to receive motor_torque_cmd")
     # kill the torque node: the watchdog zeroes the torque and disables within its 100 cycles
     g.torque.popen.send_signal(signal.SIGKILL)
     assert g.torque.wait(5.0) == -signal.SIGKILL

@@ -135,14 +135,50 @@ def spin_nodes(nodes: Sequence[Node], executor: str = "events",
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        teardown = Teardown()
         for n in nodes:
             close = getattr(n, "close", None)
             if close is not None:
+                teardown.phase = f"{n.get_name()}.close()"
                 close()
+        teardown.closed = True
+        for n in nodes:
+            teardown.phase = f"{n.get_name()}.destroy_node()"
             n.destroy_node()
+        teardown.phase = "executor and context shutdown"
         ex.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown()
+        teardown.done()
     return 0
+
+
+TEARDOWN_S = 5.0
+"""Longest a node process may take to end after it was asked to stop."""
+
+
+class Teardown:
+    """Bounds the end of a node process: if closing the nodes (their safe state: zero
+    torque, files finished) and destroying them (DDS) take longer than ``limit``, the
+    process ends anyway, naming the phase it hung in.  Exit 0 when every ``close()``
+    completed (only the DDS teardown hung), 1 when a ``close()`` itself hung."""
+
+    def __init__(self, limit: float | None = None) -> None:
+        limit = TEARDOWN_S if limit is None else limit
+        self.phase, self.closed = "close()", False
+        self._timer = threading.Timer(limit, self._expired, args=(limit,))
+        self._timer.daemon = True
+        self._timer.start()
+
+    def _expired(self, limit: float) -> None:
+        import os
+
+        print(f"shutdown: {self.phase} did not return within {limit:g} s; ending the process", file=sys.stderr,
+              flush=True)
+        sys.stdout.flush()
+        os._exit(0 if self.closed else 1)
+
+    def done(self) -> None:
+        self._timer.cancel()
 
 
 def main_for(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:

@@ -1,0 +1,52 @@
+"""A node process ends even when its teardown hangs: after the bound it exits, naming
+the phase; 0 when every close() (the safe state) completed, 1 when a close() hung.
+Real rclpy nodes in a child process (its own domain, loopback only)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+CHILD = textwrap.dedent("""
+    import sys, time
+    import rclpy
+    from rclpy.node import Node
+    from svea_control.nodes import common
+
+    common.TEARDOWN_S = 1.0
+    HANG = sys.argv[1]
+
+    class Stuck(Node):
+        def close(self):
+            print("closing", flush=True)
+            if HANG == "close":
+                time.sleep(60)
+
+        def destroy_node(self):
+            if HANG == "destroy":
+                time.sleep(60)
+            return super().destroy_node()
+
+    common.init(["child"])
+    sys.exit(common.spin_nodes([Stuck("stuck")], "single", until=lambda: True))
+""")
+
+
+@pytest.mark.parametrize("hang,code,phase", [("close", 1, "stuck.close()"), ("destroy", 0, "stuck.destroy_node()"),
+                                             ("none", 0, None)])
+def test_a_hung_teardown_ends_the_process(hang, code, phase, ros_env):
+    env = ros_env     # the session's own domain, loopback only
+    t0 = time.monotonic()
+    p = subprocess.run([sys.executable, "-c", CHILD, hang], env=env, capture_output=True, text=True, timeout=60)
+    took = time.monotonic() - t0
+    assert p.returncode == code, (p.returncode, p.stdout, p.stderr)
+    assert "closing" in p.stdout
+    if phase is None:
+        assert "did not return" not in p.stderr
+    else:
+        assert f"shutdown: {phase} did not return within 1 s" in p.stderr, p.stderr
+        assert took < 30.0     # not the 60 s the hang would take

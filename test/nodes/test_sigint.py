@@ -1,0 +1,70 @@
+"""Every node process ends promptly and cleanly on SIGINT while its loop runs: exit 0
+within 2 s, its summary printed, for each deployment the bring-up starts (separate with
+the plant or the hardware node, composed with the plant or the hardware node).
+
+``SVEA_SIGINT_ROUNDS`` sets the rounds per deployment (default 2; ``make sigint-stress``
+runs 20 with one core kept busy).  The 2 s bound is wall-clock: it holds with one core
+busy on a 2-core machine, where a clean exit takes a few hundred ms."""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+import pytest
+
+from svea_sim.bringup import NODE_MODULES, RunConfig, node_parameters
+
+from graph_util import Procs, controller_at_rate, next_domain_id, wait_for, write_params
+
+ROUNDS = int(os.environ.get("SVEA_SIGINT_ROUNDS", "2"))
+EXIT_S = 2.0
+READY = {"plant": "plant ready", "torque_controller": "ready:", "impedance_controller": "ready:",
+         "hardware": "hardware configured", "stack": "ready:"}
+DEPLOYMENTS = {
+    # name: (RunConfig overrides, [(process, module, flags)])
+    "separate": (dict(deployment="separate", rate_hz=500.0),
+                 [("plant", NODE_MODULES["plant"], []), ("torque_controller", NODE_MODULES["torque_controller"], []),
+                  ("impedance_controller", NODE_MODULES["impedance_controller"], [])]),
+    "separate_hardware": (dict(deployment="separate", rate_hz=250.0, hardware=True),
+                          [("hardware", NODE_MODULES["hardware"], []),
+                           ("torque_controller", NODE_MODULES["torque_controller"], []),
+                           ("impedance_controller", NODE_MODULES["impedance_controller"], [])]),
+    "composed": (dict(deployment="composed", rate_hz=1000.0),
+                 [("stack", "svea_control.nodes.control_node", [])]),
+    "composed_hardware": (dict(deployment="composed", rate_hz=1000.0, hardware=True),
+                          [("stack", NODE_MODULES["hardware"], ["--composed"])]),
+}
+
+
+@pytest.mark.parametrize("deployment", list(DEPLOYMENTS))
+def test_sigint_ends_every_process_within_2_s(deployment, tmp_path):
+    over, spec = DEPLOYMENTS[deployment]
+    cfg = RunConfig(mode="realtime", controller=str(controller_at_rate(tmp_path, over["rate_hz"])), mcap=False,
+                    scenario_driver=False, **over)
+    params = write_params(tmp_path / "params.yaml", node_parameters(cfg))
+    slow: list[str] = []
+    for rnd in range(ROUNDS):
+        logdir = tmp_path / f"round{rnd}"
+        logdir.mkdir()
+        procs = Procs(next_domain_id(), logdir)
+        try:
+            started = [procs.start(name, mod, ["--params-file", str(params)], flags) for name, mod, flags in spec]
+            wait_for(lambda: all(READY[p.name] in p.output() or not p.alive() for p in started), 60.0, 0.05,
+                     f"{deployment}: every process to start")
+            assert all(p.alive() for p in started), procs.describe()
+            time.sleep(1.0)          # the loop runs: states, commands, diagnostics
+            t0 = time.monotonic()
+            for p in started:
+                p.popen.send_signal(signal.SIGINT)
+            for p in started:
+                rc = p.wait(max(0.0, t0 + 10.0 - time.monotonic()))
+                took = time.monotonic() - t0
+                assert rc == 0, f"round {rnd}: {p.name} exit {rc} after {took:.2f} s\n{p.output()[-3000:]}"
+                assert "SVEA_NODE_SUMMARY" in p.output(), p.output()[-2000:]
+                if took > EXIT_S:
+                    slow.append(f"round {rnd}: {p.name} took {took:.2f} s")
+        finally:
+            procs.cleanup()
+    assert not slow, slow
