@@ -82,6 +82,11 @@ def read_field(msg: JointState, field: str, n: int, *, limit: float | None = Non
     return a.copy()
 
 
+STATE_LIMIT = 1e6
+"""Largest |value| a joint or motor state may carry (rad, rad/s, Nm): beyond it the
+message cannot describe a joint and is refused."""
+
+
 @dataclass(frozen=True)
 class LinkState:
     """``joint_states``: q, qdot, tau_j at ``stamp_ns``."""
@@ -96,8 +101,8 @@ class LinkState:
 
     @classmethod
     def from_msg(cls, msg: JointState, n: int) -> "LinkState":
-        return cls(stamp_to_ns(msg.header.stamp), read_field(msg, "position", n),
-                   read_field(msg, "velocity", n), read_field(msg, "effort", n))
+        return cls(stamp_to_ns(msg.header.stamp), *(read_field(msg, f, n, limit=STATE_LIMIT)
+                                                    for f in ("position", "velocity", "effort")))
 
 
 @dataclass(frozen=True)
@@ -114,8 +119,8 @@ class MotorState:
 
     @classmethod
     def from_msg(cls, msg: JointState, n: int) -> "MotorState":
-        return cls(stamp_to_ns(msg.header.stamp), read_field(msg, "position", n),
-                   read_field(msg, "velocity", n), read_field(msg, "effort", n))
+        return cls(stamp_to_ns(msg.header.stamp), *(read_field(msg, f, n, limit=STATE_LIMIT)
+                                                    for f in ("position", "velocity", "effort")))
 
 
 @dataclass(frozen=True)

@@ -86,7 +86,9 @@ def system_from_dict(d: Mapping[str, Any]) -> SystemConfig:
     for k in ("B", "K_j"):
         if k not in a:
             raise ConfigError(f"actuator.{k}", "missing")
-    actuator = ActuatorParams.create(a["B"], a["K_j"], a.get("D_j", 0.0), a.get("tau_m_max", math.inf), n=n)
+    if "tau_m_max" not in a:   # a motor has a torque limit: never assumed absent
+        raise ConfigError("actuator.tau_m_max", "missing: the motor torque limit [Nm] (.inf: none, simulation only)")
+    actuator = ActuatorParams.create(a["B"], a["K_j"], a.get("D_j", 0.0), a["tau_m_max"], n=n)
     g = _section(d, "gravity", required=False)
     require_keys("gravity", g, ("model", "m", "l", "g"))
     gravity = GravityParams.create(**dict(g), n=n)

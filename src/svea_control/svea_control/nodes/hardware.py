@@ -125,6 +125,9 @@ class HardwareNode(ManagedNode):
         if system.n != 1:
             raise ValueError(f"system_file: the hardware node drives one joint, {g['system_file']} has {system.n}")
         self.actuator = system.actuator
+        if not math.isfinite(float(self.actuator.tau_m_max[0])):
+            raise ValueError(f"system_file {g['system_file']}: actuator.tau_m_max must be finite on hardware "
+                             "(the motor torque limit the node clamps to)")
         declare(self, "tau_m_max", float(self.actuator.tau_m_max[0]), "motor torque limit [Nm] (clamp; hardware "
                 "limit, read-only)", read_only=True)
         declare(self, "joint_names", topics.joint_names(1), "joint names", read_only=True)
