@@ -35,7 +35,8 @@ import numpy as np
 import yaml
 
 from svea_control.core import ConfigError
-from svea_control.core.config import load_controller, load_system, resolve_config
+from svea_control.cli.argtypes import int_in, parse_args, positive
+from svea_control.core.config import load_controller, load_system, load_yaml, resolve_config
 from svea_control.core.scenario import load_scenario, seconds_to_ns
 
 from svea_control.nodes.common import SUMMARY_TAG
@@ -386,7 +387,14 @@ def run(cfg: RunConfig, log=print) -> dict[str, Any]:
     from svea_control.tools.lifecycle_manager import LifecycleError, LifecycleManager
     from svea_control.tools.scenario_driver import ScenarioDriver
 
-    cfg.out.mkdir(parents=True, exist_ok=True)
+    for f in cfg.params_files:   # a file the nodes could not parse would leave them unconfigured
+        load_yaml(f)
+    try:
+        cfg.out.mkdir(parents=True, exist_ok=True)
+        (cfg.out / ".write-test").touch()
+        (cfg.out / ".write-test").unlink()
+    except OSError as exc:
+        raise ConfigError("--out", f"cannot write {cfg.out}: {exc.strerror or exc}") from None
     params = node_parameters(cfg, managed=True)
     params_file = cfg.out / "params.yaml"
     params_file.write_text(yaml.safe_dump(params, sort_keys=False))
@@ -594,11 +602,11 @@ def format_summary(s: dict[str, Any]) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="svea-bringup", description=__doc__.split("\n\n")[0])
     p.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime")
-    p.add_argument("--rate", type=float, default=3000.0, help="plant rate [Hz]")
+    p.add_argument("--rate", type=positive, default=3000.0, help="plant rate [Hz]")
     p.add_argument("--system", default="table2_svea")
     p.add_argument("--controller", default="sim_svea_tc_df")
     p.add_argument("--scenario", default="main")
-    p.add_argument("--duration", type=float, default=None)
+    p.add_argument("--duration", type=positive, default=None, help="override the scenario duration [s]")
     p.add_argument("--deployment", choices=DEPLOYMENTS, default="composed",
                    help="composed: the joint and both controllers in one process, one cycle (control_node); "
                         "split: the joint and the torque loop in one cycle, the impedance node in its own "
@@ -606,8 +614,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--executor", choices=("events", "single"), default="events")
     p.add_argument("--params-file", action="append", default=[], help="extra ROS params file (repeatable)")
     p.add_argument("--out", default="runs/bringup")
-    p.add_argument("--rt-priority", type=int, default=0, help="SCHED_FIFO priority of the plant's cycle thread")
-    p.add_argument("--cpu", type=int, action="append", default=[], help="pin the plant's cycle thread (repeatable)")
+    p.add_argument("--rt-priority", type=int_in(0, 99), default=0,
+                   help="SCHED_FIFO priority of the plant's cycle thread")
+    p.add_argument("--cpu", type=int_in(0, 4095), action="append", default=[],
+                   help="pin the plant's cycle thread (repeatable)")
     p.add_argument("--no-record", action="store_true", help="observe timing only (lighter)")
     p.add_argument("--no-mcap", action="store_true", help="do not start the MCAP recorder")
     p.add_argument("--hardware", action="store_true",
@@ -620,7 +630,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="with --hardware (realtime): the virtual joint in its own process over python-can's "
                         "udp_multicast, as the joint is another device on the robot; only inside a loopback-only "
                         "network namespace (unshare -n, see bench/loop_latency.py)")
-    a = p.parse_args(argv)
+    a = parse_args(p, argv)
     cfg = RunConfig(mode=a.mode, rate_hz=a.rate, system=a.system, controller=a.controller, scenario=a.scenario,
                     duration=a.duration, deployment=a.deployment, executor=a.executor, out=Path(a.out),
                     params_files=a.params_file, record=not a.no_record, mcap=not a.no_mcap, hardware=a.hardware,

@@ -23,42 +23,16 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from svea_control.cli.argtypes import finite as _finite
+from svea_control.cli.argtypes import finite_list as _floats
+from svea_control.cli.argtypes import parse_args
+from svea_control.cli.argtypes import positive as _positive
 from svea_control.core import ActuatorParams, ConfigError, ImpedanceGains, sigma_min
 
 from . import plots
 from .progress import ProgressBar
 from .runner import COLLISION_CONTROLLER, collision_summary, load_setup, run_setup, with_overrides
 from .sweep import Example, grid_cells, run_cells
-
-
-def _floats(text: str) -> list[float]:
-    """One or more comma-separated finite numbers."""
-    try:
-        vals = [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
-    if not vals or not all(math.isfinite(v) for v in vals):
-        raise argparse.ArgumentTypeError(f"expected one or more finite numbers, got {text!r}")
-    return vals
-
-
-def _finite(text: str) -> float:
-    """A finite number."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-    return v
-
-
-def _positive(text: str) -> float:
-    """A finite number > 0."""
-    v = _finite(text)
-    if not v > 0.0:
-        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
-    return v
 
 
 def _jsonable(obj: Any) -> Any:
@@ -255,7 +229,7 @@ COMMANDS = {"sweep": cmd_sweep, "fig9": cmd_fig9, "collision": cmd_collision, "r
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    a = parser.parse_args(argv)
+    a = parse_args(parser, argv)
     try:
         COMMANDS[a.command](a)
     except ConfigError as exc:

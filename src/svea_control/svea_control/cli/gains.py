@@ -18,6 +18,7 @@ import math
 import sys
 from typing import Any, Sequence
 
+from svea_control.cli.argtypes import parse_args
 from svea_control.core import (ActuatorParams, ConfigError, ImpedanceGains, TorqueGains, exact_check,
                                gains_from_sigma, sigma_min, sufficient_condition)
 
@@ -131,7 +132,7 @@ def _summary(r: dict[str, Any]) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parse_args(parser, argv)
     try:
         result = check(args)
     except ConfigError as exc:

@@ -12,6 +12,7 @@ import sys
 from typing import Sequence
 
 from ..recording.reader import RunFileError, read_raw
+from .argtypes import parse_args
 from ..recording.recover import RecoveryError, recover
 
 
@@ -40,7 +41,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     i = sub.add_parser("info", help="topics, types, counts, duration, metadata")
     i.add_argument("file")
     i.add_argument("--json", action="store_true")
-    a = p.parse_args(argv)
+    a = parse_args(p, argv)
     try:
         if a.cmd == "recover":
             print(recover(a.input, a.output).text())

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
+from svea_control.cli.argtypes import parse_args, positive
 from svea_control.recording.reader import RunFileError
 
 from .report import analyze, markdown, plots, public
@@ -47,10 +48,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--report", help="write a Markdown report here")
     p.add_argument("--replay", action="store_true", help="re-run the recorded scenario offline and compare")
     p.add_argument("--controller", help="replay with this controller config instead of the recorded one")
-    p.add_argument("--sigma", type=float)
-    p.add_argument("--K-d", dest="K_d", type=float)
-    p.add_argument("--K-p", dest="K_p", type=float)
-    a = p.parse_args(argv)
+    p.add_argument("--sigma", type=positive, help="replay: the tuning parameter sigma instead of the recorded")
+    p.add_argument("--K-d", dest="K_d", type=positive, help="replay: the impedance damping K_d instead")
+    p.add_argument("--K-p", dest="K_p", type=positive, help="replay: the impedance stiffness K_p instead")
+    a = parse_args(p, argv)
     try:
         if a.compare:
             ra, rb = (public(analyze(load_run(f))) for f in a.compare)
@@ -86,12 +87,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"svea-analyze: error: {exc}", file=sys.stderr)
         return 2
     print(text, end="")
-    if a.json:
-        Path(a.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(a.json).write_text(json.dumps(out, indent=2) + "\n")
-    if a.report:
-        Path(a.report).parent.mkdir(parents=True, exist_ok=True)
-        Path(a.report).write_text(text)
+    for flag, path, content in (("--json", a.json, lambda: json.dumps(out, indent=2) + "\n"),
+                                ("--report", a.report, lambda: text)):
+        if not path:
+            continue
+        try:
+            Path(path).parent.mkdir(parents=True, exist_ok=True)
+            Path(path).write_text(content())
+        except OSError as exc:
+            print(f"svea-analyze: error: {flag}: cannot write {path}: {exc.strerror or exc}", file=sys.stderr)
+            return 2
     return 0
 
 
