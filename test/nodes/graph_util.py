@@ -62,6 +62,12 @@ class Proc:
 
     def __init__(self, name: str, popen: subprocess.Popen, log: Path) -> None:
         self.name, self.popen, self.log = name, popen, log
+        self.segments: set[Path] = set()   # its Fast DDS segments, read while it was alive
+
+    def remember_segments(self) -> None:
+        from svea_control.dds_shm import segments_of
+        if self.alive():
+            self.segments |= segments_of(self.pid)
 
     @property
     def pid(self) -> int:
@@ -72,10 +78,13 @@ class Proc:
 
     def sigint(self) -> None:
         if self.alive():
+            self.remember_segments()
             self.popen.send_signal(signal.SIGINT)
 
     def kill(self) -> None:
+        """SIGKILL (by PID); its shared-memory segments are removed at cleanup."""
         if self.alive():
+            self.remember_segments()
             self.popen.kill()
 
     def wait(self, timeout: float) -> int | None:
@@ -134,9 +143,13 @@ class Procs:
         return codes
 
     def cleanup(self) -> None:
+        """End what still runs, then remove the Fast DDS segments that processes of this
+        test left behind (killed ones), and only those."""
+        from svea_control.dds_shm import remove_orphans
         alive = [p for p in self.procs if p.alive()]
         if alive:
             self.stop(alive, timeout=5.0)
+        remove_orphans(set().union(*(p.segments for p in self.procs)) if self.procs else ())
 
     def describe(self) -> str:
         """The processes' output, for assertion messages."""

@@ -187,7 +187,7 @@ def test_enable_only_through_the_handshake_and_watchdog(domain, procs, ros, tmp_
     # can match the torque node's publisher late when the machine is loaded)
     wait_for(lambda: len(ros.snapshot(g.cmds)) > 0, 30.0, 0.05, "the test to receive motor_torque_cmd")
     # kill the torque node: the watchdog zeroes the torque and disables within its 100 cycles
-    g.torque.popen.send_signal(signal.SIGKILL)
+    g.torque.kill()
     assert g.torque.wait(5.0) == -signal.SIGKILL
     g.wait_k(g.last_k() + 200)
     d = ros.wait_diag(HW, lambda d: d.get("watchdog_trips", 0) >= 1, timeout=10.0)

@@ -174,7 +174,7 @@ def test_sigkill_recorder_then_recover_keeps_all_up_to_the_last_flush(domain, pr
         raise
     time.sleep(0.5)
     t_kill = time.time_ns()
-    rec.popen.send_signal(signal.SIGKILL)
+    rec.kill()
     assert rec.wait(5.0) == -signal.SIGKILL
     rep = recover(f, tmp_path / "fixed.mcap")
     assert not rep.complete

@@ -242,10 +242,15 @@ def start_children(cfg: RunConfig, params_file: Path, env: dict[str, str]) -> li
 
 
 def stop_children(children: Sequence[Child], timeout: float = 20.0) -> dict[str, int | None]:
-    """SIGINT every child (by PID), wait, SIGKILL what does not exit; return the exit codes."""
+    """SIGINT every child (by PID), wait, SIGKILL what does not exit; return the exit codes.
+    The Fast DDS segments of children that did not end cleanly are removed (only theirs)."""
+    from svea_control.dds_shm import remove_orphans, segments_of
+
+    segments = {}
     for c in children:
         c.cpu_s = _cpu_seconds(c.proc.pid)
         if c.proc.poll() is None:
+            segments[c.name] = segments_of(c.proc.pid)
             c.proc.send_signal(signal.SIGINT)
     deadline = time.monotonic() + timeout
     codes: dict[str, int | None] = {}
@@ -256,6 +261,7 @@ def stop_children(children: Sequence[Child], timeout: float = 20.0) -> dict[str,
             c.proc.kill()
             c.proc.wait()
             codes[c.name] = None
+    remove_orphans(set().union(*(segments.get(c.name, set()) for c in children if codes[c.name] != 0)))
     return codes
 
 

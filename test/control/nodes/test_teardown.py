@@ -40,11 +40,16 @@ CHILD = textwrap.dedent("""
                                              ("none", 0, None)])
 def test_a_hung_teardown_ends_the_process(hang, code, phase, ros_env):
     env = ros_env     # the session's own domain, loopback only
-    t0 = time.monotonic()
+    t0, t0_wall = time.monotonic(), time.time() - 1.0
     p = subprocess.run([sys.executable, "-c", CHILD, hang], env=env, capture_output=True, text=True, timeout=60)
     took = time.monotonic() - t0
     assert p.returncode == code, (p.returncode, p.stdout, p.stderr)
     assert "closing" in p.stdout
+    from svea_control.dds_shm import SHM, in_use
+    used = in_use()
+    left = [f for f in SHM.glob("fastrtps_*") if not f.name.startswith("fastrtps_port") and f not in used
+            and f.stat().st_ctime >= t0_wall]
+    assert not left, left      # no orphan from the child: its own segments went with it, even on the hard exit
     if phase is None:
         assert "did not return" not in p.stderr
     else:

@@ -172,9 +172,12 @@ class Teardown:
     def _expired(self, limit: float) -> None:
         import os
 
+        from ..dds_shm import remove_own
+
         print(f"shutdown: {self.phase} did not return within {limit:g} s; ending the process", file=sys.stderr,
               flush=True)
         sys.stdout.flush()
+        remove_own()        # the DDS teardown that would remove them does not run
         os._exit(0 if self.closed else 1)
 
     def done(self) -> None:
