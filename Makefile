@@ -34,7 +34,7 @@ SRC_FILES := $(shell find src $(wildcard config) \
 	\( -name __pycache__ -o -name '*.egg-info' -o -path 'src/*/build' \) -prune \
 	-o \( -type f -o -type d \) -print 2>/dev/null)
 
-.PHONY: bootstrap test demo build bench sigint-stress clean
+.PHONY: bootstrap test demo build bench soak sigint-stress clean
 
 bootstrap: $(VENV)/.pkgs-stamp
 
@@ -90,6 +90,13 @@ bench: bootstrap
 	$(VPY) bench/loop_latency.py
 	$(VPY) bench/recorder_throughput.py
 	$(VPY) bench/report.py
+
+# The main scenario repeated at 3 kHz (composed, recorded) for SOAK_MINUTES; asserts no
+# watchdog trip, a steady late fraction, RSS growth under 5 MB, every state recorded, no
+# shared memory left (bench/soak.py).
+SOAK_MINUTES ?= 30
+soak: bootstrap
+	$(VPY) bench/soak.py --minutes $(SOAK_MINUTES)
 
 # Every node and deployment ends on SIGINT within 2 s, 20 rounds each, with one core kept
 # busy by a process this target starts and ends (by PID).
