@@ -116,6 +116,17 @@ def main() -> int:
             out.append(f"| {r['controller']} | {r['chain_us']:.1f} | {r['two_chains_us']:.1f} | "
                        f"{r['ratio_to_two_chains']:.2f} | {r['chain_us'] + cc['publishes_4_us']:.1f} |")
         out.append("")
+    sk = load("soak.json")
+    if sk:
+        rss = ", ".join(f"{k} {v:.1f} MB" for k, v in sk["rss_growth_mb"].items() if v is not None)
+        fmt = lambda x: "n/a" if x is None else f"{100 * x:.2f} %"  # noqa: E731
+        out += ["## Soak (`bench/soak.py`, `make soak`)", "", header(sk), "",
+                f"{sk['minutes']:g} minutes of the main scenario repeated at 3 kHz (composed, recorded), "
+                f"{sk['wall_s'] / 60:.1f} min wall: watchdog trips {sk['watchdog_trips']}; wake-late fraction "
+                f"first window {fmt(sk['late_fraction_first_window'])}, last {fmt(sk['late_fraction_last_window'])}; "
+                f"RSS growth {rss}; joint_states recorded {sk['joint_states_recorded']} of "
+                f"{sk['joint_cycles']} cycles; shared memory left: {len(sk['shm_left'])}.", "",
+                "Checks: " + ", ".join(f"{k} {'ok' if v else 'FAILED'}" for k, v in sk["checks"].items()) + ".", ""]
     for name, title in (("sweep_speed.json", "Fig. 9 sweep (`bench/sweep_speed.py`)"),
                         ("recorder.json", "Recorder throughput (`bench/recorder_throughput.py`)")):
         d = load(name)
