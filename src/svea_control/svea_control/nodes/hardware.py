@@ -303,9 +303,6 @@ class HardwareNode(ManagedNode):
             self.cycle = ControlCycle(self.joint, self.chain, max_hold=self.gate.max_age,
                                       watchdog_cycles=self.gate.watchdog_cycles)
 
-    def start_direct(self) -> None:
-        """The cycle thread runs from configure on; with :meth:`attach` it answers itself."""
-
     def _loop(self) -> None:
         pacer = self.pacer
         try:
