@@ -4,6 +4,7 @@ topic, type, count and value; periodic flush, rotation, and clear errors."""
 from __future__ import annotations
 
 import os
+import tracemalloc
 from pathlib import Path
 
 import pytest
@@ -99,6 +100,40 @@ def test_rotation_by_size_gives_complete_files(tmp_path, topics, js_bytes) -> No
         with open(p, "rb") as fh:
             assert {m.name for m in make_reader(fh).iter_metadata()} == {"svea.run"}
     assert total == 3000
+
+
+def _index_memory(path: Path, topics, js_bytes, options: WriterOptions, seconds: float) -> list[int]:
+    """Traced memory after each simulated second of 1 kHz messages flushed every 1 ms."""
+    clock = FakeClock()
+    w = McapRunWriter(path, options, clock=clock)
+    for t in topics:
+        w.add_topic(t)
+    data = js_bytes(1)
+    tracemalloc.start()
+    try:
+        out = []
+        for k in range(int(seconds * 1000)):
+            clock.t = k * 0.001
+            for t in topics:
+                w.write(t.name, data, log_time_ns=1_000_000 * k + 1)
+            if k % 1000 == 999:
+                out.append(tracemalloc.get_traced_memory()[0])
+    finally:
+        tracemalloc.stop()
+        w.close()
+    return out
+
+
+def test_rotation_bounds_the_chunk_index_memory(tmp_path, topics, js_bytes) -> None:
+    # the MCAP writer keeps one chunk index per flush until the file is finished: without
+    # rotation the memory grows with the run, with rotation it stays at one file's worth
+    flat = _index_memory(tmp_path / "flat.mcap", topics, js_bytes, WriterOptions(flush_period=0.001), 6.0)
+    rot = _index_memory(tmp_path / "rot.mcap", topics, js_bytes,
+                        WriterOptions(flush_period=0.001, rotate_seconds=1.0), 6.0)
+    per_second = (flat[-1] - flat[1]) / 4           # ~1000 chunk indices per second
+    assert per_second > 200_000
+    assert max(rot[1:]) - min(rot[1:]) < 0.5 * per_second
+    assert len(list(tmp_path.glob("rot*.mcap"))) >= 5
 
 
 def test_unwritable_path_names_the_file(tmp_path) -> None:

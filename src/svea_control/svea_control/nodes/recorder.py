@@ -42,6 +42,9 @@ from .common import declare, diagnostics_msg, main_for, print_summary, status
 
 VERSION = "0.1.0"
 
+#: [s] default file length: 3000 flushes at 0.1 s, about 3 MB of chunk index held until the file closes
+ROTATE_DURATION_S = 300.0
+
 PARAMETER_EVENTS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                                   reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
@@ -94,8 +97,9 @@ class RecorderNode(Node):
                 lo=0.001, hi=60.0, read_only=True)
         declare(self, "rotate_size_mb", 0.0, "start a new file past this size [MB] (0: never)", lo=0.0,
                 read_only=True)
-        declare(self, "rotate_duration", 0.0, "start a new file after this many seconds (0: never)", lo=0.0,
-                read_only=True)
+        declare(self, "rotate_duration", ROTATE_DURATION_S, "start a new file after this many seconds (0: never; "
+                "the MCAP writer keeps ~1 KB of chunk index per flush until the file closes, so this bounds "
+                "the recorder's memory)", lo=0.0, read_only=True)
         declare(self, "scenario_file", "", "scenario YAML stored in the file as metadata (optional)",
                 read_only=True)
         declare(self, "executor", "events", "executor: events or single", read_only=True)
