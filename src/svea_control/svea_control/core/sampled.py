@@ -1,0 +1,439 @@
+"""The cascade (6) + torque law as it really runs: sampled, held, delayed.
+
+The continuous conditions (25)-(27)/(39) and :func:`~.passivity.exact_check` judge the
+loop at an infinite rate.  Sec. IV-C warns that delays and filters "may also threaten
+passivity".  This module judges the loop as the stack runs it, per joint, gravity-free,
+linear (no saturation):
+
+* the law is evaluated at the samples t_k = k T on exact signals (the simulator's ideal
+  sensing: q, qdot, qddot, theta, thetadot, tau_j and tau_j' = K_j (thetadot - qdot));
+* the controller's own states advance as its discrete ``step`` advances them
+  (exponential Euler with the law's ``step_weights``);
+* tau_m computed from the state at t_k is applied ``delay`` whole periods later, and
+  held over one period (zero-order hold).  ``delay`` = 0: applied over [t_k, t_k+T),
+  as the composed deployment answers each state within its own cycle;
+* the plant (3)-(5) between samples is exact (matrix exponential of its linear ODE).
+
+The linear maps of the law are read off the law's own ``output`` and ``derivative``
+(they are affine in state and signals), so there is one implementation of each law.
+
+Two verdicts:
+
+(a) :func:`closed_loop` -- stability against a linear spring K_e on a link of inertia M
+    and viscous friction D_l: spectral radius of the one-period map below 1.
+
+(b) :func:`port_check` -- passivity of the port (-qdot, tau_j - tau_g), independent of
+    the environment.  The link is moved along q(t) = Re(a e^{jwt}); in periodic steady
+    state the torque tau_j(t) contains the frequency w (and its aliases k w_s +- w).
+    Only the component at w carries mean power with the motion, so the mean power the
+    link puts into the port is 1/2 |qdot|^2 Re G(jw), with G(jw) = tau_j(w) / (-jw a)
+    the port's (fundamental) frequency response.  The verdict is *passive* when the
+    clamped-link torque loop is Schur stable (a steady state exists) and Re G(jw) >= 0
+    for 0 < w < w_s / 2 (checked on a dense grid).  ``margin`` = min Re G / |G|, the
+    cosine of the worst phase, as ``exact_check``'s ``pr_index``.
+
+    What it guarantees: no sinusoidal link motion below the Nyquist frequency can draw
+    net energy out of the actuator in steady state.  As T -> 0 it becomes the continuous
+    positive-real test of (31).  What it does not: motions with content above Nyquist,
+    or two frequencies that alias onto each other (w and w_s - w) combine power through
+    the aliases; transients; saturation; quantisation and the low-pass filters.  It is a
+    necessary condition for the sampled loop's passivity, checked exactly per frequency,
+    not a proof of it.  (a) with the environment at hand is the stronger statement for
+    that environment.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .gravity import NoGravity
+from .impedance import ImpedanceController
+from .params import ActuatorParams, ConfigError, ImpedanceGains, TorqueGains
+from .signals import JointEstimate
+from .torque import TorqueController, TorqueLoopInput, make_torque_controller
+
+#: order of the signals the law reads at a sample (JointEstimate fields)
+SIGNALS = ("q", "qdot", "qddot", "theta", "thetadot", "tau_j", "tau_j_dot")
+N_GRID = 2000
+
+
+def expm(A: np.ndarray) -> np.ndarray:
+    """Matrix exponential (scaling and squaring of a Taylor series, numpy only)."""
+    A = np.asarray(A, dtype=float)
+    norm = float(np.abs(A).sum(axis=1).max()) if A.size else 0.0
+    s = max(0, int(math.ceil(math.log2(norm / 0.25))) if norm > 0.25 else 0)
+    X = A / 2.0**s
+    E = np.eye(A.shape[0])
+    term = np.eye(A.shape[0])
+    for k in range(1, 20):
+        term = term @ X / k
+        E = E + term
+    for _ in range(s):
+        E = E @ E
+    return E
+
+
+@dataclass(frozen=True)
+class LawMaps:
+    """One joint's law, linearised at the samples (exact: the law is affine).
+
+    x_{k+1} = F x_k + G s_k,  tau_m,k = C x_k + D s_k, with s_k the signals in
+    :data:`SIGNALS` order and tau_d, tau_d' of (6) (gravity-free, q_d = 0) folded in.
+    """
+
+    F: np.ndarray
+    G: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+
+
+def law_maps(actuator: ActuatorParams, impedance: ImpedanceGains, torque: TorqueGains,
+             dt: float) -> list[LawMaps]:
+    """Per joint, the discrete law as ``step`` runs it at period ``dt``."""
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise ConfigError("rate_hz", f"the control period must be finite and > 0, got {dt}")
+    ctrl: TorqueController = make_torque_controller(actuator, torque, NoGravity())
+    imp = ImpedanceController(impedance, NoGravity())
+    n, nx = actuator.n, ctrl.x.shape[0]
+    zero = np.zeros(n)
+
+    def evaluate(x: np.ndarray, sig: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        est = JointEstimate(**{k: sig.get(k, zero) for k in SIGNALS})
+        tau_d = imp.tau_d(est.q, est.qdot, zero)
+        inp = TorqueLoopInput(est, tau_d, imp.tau_d_dot(est.q, est.qdot, est.qddot))
+        return ctrl.output(x, inp), ctrl.derivative(x, inp)
+
+    x0 = np.zeros((nx, n))
+    y0, d0 = evaluate(x0, {})
+    C, Ax = np.zeros((n, nx)), np.zeros((n, nx, nx))
+    for r in range(nx):
+        x1 = x0.copy()
+        x1[r] = 1.0
+        y, d = evaluate(x1, {})
+        C[:, r], Ax[:, :, r] = y - y0, (d - d0).T
+    D, Bs = np.zeros((n, len(SIGNALS))), np.zeros((n, nx, len(SIGNALS)))
+    for i, k in enumerate(SIGNALS):
+        y, d = evaluate(x0, {k: np.ones(n)})
+        D[:, i], Bs[:, :, i] = y - y0, (d - d0).T
+    h = ctrl.step_weights(dt)          # (nx, n)
+    out = []
+    for j in range(n):
+        H = np.diag(h[:, j])
+        out.append(LawMaps(np.eye(nx) + H @ Ax[j], H @ Bs[j], C[j], D[j]))
+    return out
+
+
+def _joint(actuator: ActuatorParams, j: int) -> tuple[float, float, float]:
+    return float(actuator.B[j]), float(actuator.K_j[j]), float(actuator.D_j[j])
+
+
+def _zoh(A: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact discretisation of x' = A x + b u with u held over ``dt``."""
+    n = A.shape[0]
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n], M[:n, n] = A, b
+    E = expm(M * dt)
+    return E[:n, :n], E[:n, n]
+
+
+def check_rate(rate_hz: float) -> float:
+    if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float)) or not (
+            math.isfinite(rate_hz) and rate_hz > 0.0):
+        raise ConfigError("rate_hz", f"must be finite and > 0, got {rate_hz!r}")
+    return float(rate_hz)
+
+
+def check_delay(delay: int) -> int:
+    if isinstance(delay, bool) or not isinstance(delay, (int, float, np.integer)) or int(delay) != delay \
+            or delay < 0:
+        raise ConfigError("delay_cycles", f"must be a whole number of cycles >= 0, got {delay!r}")
+    return int(delay)
+
+
+def _nonneg(name: str, v: float) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v >= 0.0):
+        raise ConfigError(name, f"must be finite and >= 0, got {v!r}")
+    return float(v)
+
+
+def _loop_matrix(Ad: np.ndarray, bd: np.ndarray, S: np.ndarray, law: LawMaps, delay: int) -> np.ndarray:
+    """One-period map of [plant; controller; commands not yet applied].
+
+    ``S`` maps the plant state to the sampled signals (rows in :data:`SIGNALS` order).
+    """
+    n_p, n_c, d = Ad.shape[0], law.F.shape[0], delay
+    n = n_p + n_c + d
+    tau_row = np.concatenate([law.D @ S, law.C, np.zeros(d)])     # tau_m,k from the state at k
+    applied = tau_row if d == 0 else np.eye(n)[n - 1]            # the command applied over [t_k, t_k+1)
+    Phi = np.zeros((n, n))
+    Phi[:n_p, :n_p] = Ad
+    Phi[:n_p] += np.outer(bd, applied)
+    Phi[n_p:n_p + n_c, :n_p] = law.G @ S
+    Phi[n_p:n_p + n_c, n_p:n_p + n_c] = law.F
+    if d:
+        Phi[n_p + n_c] = tau_row
+        for i in range(1, d):
+            Phi[n_p + n_c + i, n_p + n_c + i - 1] = 1.0
+    return Phi
+
+
+def spectral_radius(Phi: np.ndarray) -> float:
+    return float(np.abs(np.linalg.eigvals(Phi)).max()) if Phi.size else 0.0
+
+
+@dataclass(frozen=True)
+class Link:
+    """The link side of the sampled loop: inertia M, viscous friction D_l, and an
+    environment spring K_e and damper D_e on it; D_m is the motor's viscous friction
+    (physical, not part of the law; 0 in the paper's model (4))."""
+
+    M: float = 1.0
+    D_l: float = 0.0
+    K_e: float = 0.0
+    D_e: float = 0.0
+    D_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        if isinstance(self.M, bool) or not isinstance(self.M, (int, float)) or not (
+                math.isfinite(self.M) and self.M > 0.0):
+            raise ConfigError("M", f"the link inertia must be finite and > 0, got {self.M!r}")
+        for name in ("D_l", "K_e", "D_e", "D_m"):
+            _nonneg(name, getattr(self, name))
+
+
+def _closed_matrix(law: LawMaps, actuator: ActuatorParams, j: int, dt: float, delay: int, link: Link) -> np.ndarray:
+    B, K, Dj = _joint(actuator, j)
+    M, Dq = link.M, link.D_l + link.D_e
+    A = np.array([[0.0, 1.0, 0.0, 0.0],
+                  [-(K + link.K_e) / M, -(Dj + Dq) / M, K / M, Dj / M],
+                  [0.0, 0.0, 0.0, 1.0],
+                  [K / B, Dj / B, -K / B, -(Dj + link.D_m) / B]])
+    Ad, bd = _zoh(A, np.array([0.0, 0.0, 0.0, 1.0 / B]), dt)
+    S = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], A[1],
+                  [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0],
+                  [-K, -Dj, K, Dj], [0.0, -K, 0.0, K]])
+    return _loop_matrix(Ad, bd, S, law, delay)
+
+
+def closed_loop_matrix(actuator: ActuatorParams, impedance: ImpedanceGains, torque: TorqueGains,
+                       rate_hz: float, delay: int, link: Link, j: int = 0) -> np.ndarray:
+    """One-period map of joint ``j`` with the link and its environment.
+
+    State [q, qdot, theta, thetadot; controller states; the ``delay`` commands not yet applied].
+    """
+    dt = 1.0 / check_rate(rate_hz)
+    return _closed_matrix(law_maps(actuator, impedance, torque, dt)[j], actuator, j, dt, check_delay(delay), link)
+
+
+@dataclass(frozen=True)
+class ClosedLoopReport:
+    """(a): per joint spectral radius of the one-period map with the link on K_e, D_e."""
+
+    rate_hz: float
+    delay_cycles: int
+    link: Link
+    stable: bool
+    spectral_radius: list[float]
+
+
+def closed_loop(actuator: ActuatorParams, impedance: ImpedanceGains, torque: TorqueGains,
+                rate_hz: float, delay: int, link: Link) -> ClosedLoopReport:
+    """(a) Stability of the sampled loop on the link's environment (all joints)."""
+    dt = 1.0 / check_rate(rate_hz)
+    delay = check_delay(delay)
+    laws = law_maps(actuator, impedance, torque, dt)
+    rho = [spectral_radius(_closed_matrix(laws[j], actuator, j, dt, delay, link)) for j in range(actuator.n)]
+    return ClosedLoopReport(float(rate_hz), delay, link, bool(max(rho) < 1.0), rho)
+
+
+@dataclass(frozen=True)
+class RobustReport:
+    """Stability against every spring 0 <= K_e <= K_e_max and damper 0 <= D_e <= D_e_max
+    (on a grid: 0 and 40 log-spaced springs, 0 and 4 log-spaced dampers).
+
+    ``spectral_radius``: the largest over the grid (< 1: stable for all);
+    ``decay_rate`` = -rate ln(spectral_radius) [1/s], the slowest decay as a
+    continuous-time rate (< 0: the growth rate); ``worst``: the (K_e, D_e) where it occurs."""
+
+    rate_hz: float
+    delay_cycles: int
+    K_e_max: float
+    D_e_max: float
+    stable: bool
+    spectral_radius: float
+    worst: tuple[float, float]
+
+    @property
+    def decay_rate(self) -> float:
+        return -self.rate_hz * math.log(self.spectral_radius) if self.spectral_radius > 0 else math.inf
+
+    def reason(self) -> str:
+        """One line naming rate, delay and margin."""
+        head = (f"sampled loop at {self.rate_hz:g} Hz with {self.delay_cycles} cycle(s) of delay, against "
+                f"springs up to {self.K_e_max:g} N m/rad and dampers up to {self.D_e_max:g} N m s/rad")
+        K_e, D_e = self.worst
+        state = "stable" if self.stable else "UNSTABLE"
+        return (f"{head}: {state}, spectral radius {self.spectral_radius:.6f} (decay rate "
+                f"{self.decay_rate:+.4g} 1/s) at K_e = {K_e:g}, D_e = {D_e:g}")
+
+
+def environment_grid(K_e_max: float, D_e_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """The springs and dampers :func:`robust_check` tries."""
+    K = np.concatenate([[0.0], np.logspace(0.0, math.log10(K_e_max), 40)]) if K_e_max >= 1.0 else \
+        np.array([0.0, K_e_max])
+    D = np.concatenate([[0.0], np.logspace(-1.0, math.log10(D_e_max), 4)]) if D_e_max > 0.1 else \
+        np.array(sorted({0.0, D_e_max}))
+    return np.unique(K), np.unique(D)
+
+
+def robust_check(actuator: ActuatorParams, impedance: ImpedanceGains, torque: TorqueGains, rate_hz: float,
+                 delay: int, K_e_max: float, D_e_max: float = 0.0, link: Link | None = None) -> RobustReport:
+    """Stability of the sampled loop against all springs and dampers up to a bound
+    (``link`` gives M, D_l and D_m; its K_e, D_e are ignored)."""
+    dt = 1.0 / check_rate(rate_hz)
+    delay = check_delay(delay)
+    K_e_max, D_e_max = _nonneg("K_e_max", K_e_max), _nonneg("D_e_max", D_e_max)
+    base = link or Link()
+    laws = law_maps(actuator, impedance, torque, dt)
+    Ks, Ds = environment_grid(K_e_max, D_e_max)
+    worst, rho_max = (0.0, 0.0), -math.inf
+    for K_e in Ks:
+        for D_e in Ds:
+            env = Link(base.M, base.D_l, float(K_e), float(D_e), base.D_m)
+            for j in range(actuator.n):
+                r = spectral_radius(_closed_matrix(laws[j], actuator, j, dt, delay, env))
+                if r > rho_max:
+                    rho_max, worst = r, (float(K_e), float(D_e))
+    return RobustReport(float(rate_hz), delay, K_e_max, D_e_max, bool(rho_max < 1.0), rho_max, worst)
+
+
+@dataclass(frozen=True)
+class PortReport:
+    """(b): the sampled port's verdict.
+
+    ``margin``: min over 0 < w < w_s/2 of Re G(jw) / K_d -- the port's worst damping
+    relative to the damping (6) promises (Re G -> K_d as w -> 0 in the ideal loop);
+    >= 0 is passive on the grid.  ``min_re`` [N m s/rad] is that minimum itself: when
+    negative, ``-min_re`` is the link-side viscous damping that would make the port
+    passive.  ``pr_index``: min Re G/|G| (cosine of the worst phase, as
+    ``exact_check``).  ``worst_hz``: where ``margin`` occurs.  ``torque_loop_radius``:
+    spectral radius with the link clamped (< 1: a steady state exists).  Lists per joint.
+    """
+
+    rate_hz: float
+    delay_cycles: int
+    passive: bool
+    margin: float
+    min_re: float
+    torque_loop_radius: list[float]
+    margins: list[float]
+    pr_index: list[float]
+    worst_hz: list[float]
+
+    @property
+    def damping_needed(self) -> float:
+        """Link-side viscous damping [N m s/rad] that would make the port passive."""
+        return max(0.0, -self.min_re)
+
+    def reason(self) -> str:
+        """One line naming rate, delay and margin."""
+        head = f"sampled loop at {self.rate_hz:g} Hz with {self.delay_cycles} cycle(s) of delay"
+        if max(self.torque_loop_radius, default=0.0) >= 1.0:
+            return f"{head}: torque loop unstable (spectral radius {max(self.torque_loop_radius):.6f})"
+        j = int(np.argmin(self.margins)) if self.margins else 0
+        state = "passive" if self.passive else "NOT passive"
+        extra = "" if self.passive else f", {self.damping_needed:.4g} N m s/rad of link damping short"
+        return f"{head}: port {state}, margin {self.margin:+.4f} at {self.worst_hz[j]:.4g} Hz{extra}"
+
+
+def _motor(actuator: ActuatorParams, j: int, dt: float, D_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Motor [theta, thetadot] with the link clamped: (A, Ad, bd)."""
+    B, K, Dj = _joint(actuator, j)
+    A = np.array([[0.0, 1.0], [-K / B, -(Dj + D_m) / B]])
+    Ad, bd = _zoh(A, np.array([0.0, 1.0 / B]), dt)
+    return A, Ad, bd
+
+
+#: the sampled signals per unit [theta, thetadot] (link clamped): rows in SIGNALS order
+def _motor_signals(K: float, Dj: float) -> np.ndarray:
+    return np.array([[0, 0], [0, 0], [0, 0], [1, 0], [0, 1], [K, Dj], [0, K]], dtype=float)
+
+
+def port_response(actuator: ActuatorParams, impedance: ImpedanceGains, torque: TorqueGains,
+                  rate_hz: float, delay: int, omega: np.ndarray, j: int = 0, D_m: float = 0.0) -> np.ndarray:
+    """G(jw) = tau_j(w) / (-qdot(w)) of the sampled loop (fundamental component), 0 < w < pi rate.
+
+    For q = e^{jwt}: the signals at the samples are known up to the motor's response to
+    the held command; the command solves one scalar equation per frequency; tau_j's
+    component at w is the motor-spring response to q plus that to the held staircase,
+    whose component at w is U (1 - e^{-jwT}) / (jwT).
+    """
+    rate_hz, delay, D_m = check_rate(rate_hz), check_delay(delay), _nonneg("D_m", D_m)
+    dt = 1.0 / rate_hz
+    w = np.asarray(omega, dtype=float)
+    if np.any(w <= 0.0) or np.any(w >= math.pi * rate_hz):
+        raise ConfigError("omega", "frequencies must lie in (0, pi * rate)")
+    law = law_maps(actuator, impedance, torque, dt)[j]
+    B, K, Dj = _joint(actuator, j)
+    _, Ad, bd = _motor(actuator, j, dt, D_m)
+    s = 1j * w
+    z = np.exp(s * dt)
+    den = B * s**2 + (Dj + D_m) * s + K
+    th_q = (K + Dj * s) / den          # theta / q with tau_m = 0
+    th_u = 1.0 / den                   # theta / tau_m (continuous)
+    # the signals at the samples per unit q, from the motion itself ...
+    sq = np.stack([np.ones_like(s), s, s**2, th_q, s * th_q, (K + Dj * s) * (th_q - 1.0), K * s * (th_q - 1.0)])
+    # ... and per unit of applied command (the motor's response to the staircase, at the samples)
+    Su = _motor_signals(K, Dj)
+    nx = law.F.shape[0]
+    tau = np.empty_like(s)
+    for i, zi in enumerate(z):
+        m = np.linalg.solve(zi * np.eye(2) - Ad, bd)
+        Cz = law.C @ np.linalg.solve(zi * np.eye(nx) - law.F, law.G) + law.D if nx else law.D
+        zd = zi ** (-delay)
+        tau[i] = (Cz @ sq[:, i]) / (1.0 - (Cz @ (Su @ m)) * zd)    # tau = Cz (sq + Su m z^-d tau)
+    U = tau * z ** (-delay)
+    hold = (1.0 - np.exp(-s * dt)) / (s * dt)
+    theta = th_q + th_u * U * hold
+    tau_j = (K + Dj * s) * (theta - 1.0)
+    return tau_j / (-s)
+
+
+def torque_loop_radius(actuator: ActuatorParams, impedance: ImpedanceGains, torque: TorqueGains,
+                       rate_hz: float, delay: int, j: int = 0, D_m: float = 0.0) -> float:
+    """Spectral radius of the sampled torque loop with the link clamped (q = 0)."""
+    rate_hz, delay = check_rate(rate_hz), check_delay(delay)
+    dt = 1.0 / rate_hz
+    law = law_maps(actuator, impedance, torque, dt)[j]
+    B, K, Dj = _joint(actuator, j)
+    _, Ad, bd = _motor(actuator, j, dt, D_m)
+    return spectral_radius(_loop_matrix(Ad, bd, _motor_signals(K, Dj), law, delay))
+
+
+def nyquist_grid(rate_hz: float, n: int = N_GRID) -> np.ndarray:
+    """Frequencies [rad/s] from 1e-3 rad/s to just below the Nyquist frequency."""
+    return np.logspace(-3.0, math.log10(math.pi * rate_hz * (1.0 - 1e-6)), n)
+
+
+def port_check(actuator: ActuatorParams, impedance: ImpedanceGains, torque: TorqueGains,
+               rate_hz: float, delay: int, D_m: float = 0.0, omega: np.ndarray | None = None) -> PortReport:
+    """(b) Passivity verdict of the sampled port (see the module docstring)."""
+    rate_hz, delay = check_rate(rate_hz), check_delay(delay)
+    w = nyquist_grid(rate_hz) if omega is None else np.asarray(omega, dtype=float)
+    radii, margins, pr, worst, re_min = [], [], [], [], math.inf
+    for j in range(actuator.n):
+        radii.append(torque_loop_radius(actuator, impedance, torque, rate_hz, delay, j, D_m))
+        G = port_response(actuator, impedance, torque, rate_hz, delay, w, j, D_m)
+        i = int(np.argmin(G.real))
+        margins.append(float(G.real[i] / float(impedance.K_d[j])) if impedance.K_d[j] > 0 else
+                       (math.inf if G.real[i] >= 0 else -math.inf))
+        pr.append(float(np.min(G.real / np.abs(G))))
+        worst.append(float(w[i] / (2.0 * math.pi)))
+        re_min = min(re_min, float(G.real[i]))
+    if max(radii, default=0.0) >= 1.0:
+        return PortReport(rate_hz, delay, False, -math.inf, -math.inf, radii, margins, pr, worst)
+    m = min(margins, default=math.inf)
+    return PortReport(rate_hz, delay, bool(m >= 0.0), m, re_min, radii, margins, pr, worst)

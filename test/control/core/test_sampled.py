@@ -1,0 +1,215 @@
+"""The sampled-data check against independent truth: scipy's matrix exponential, the
+continuous port (31) as the rate grows, time-domain runs of the law's own ``step`` on
+an exactly integrated plant (growth per period, mean power at the port), and the
+Fig. 8 findings of the issue that asked for it."""
+
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+from scipy.integrate import solve_ivp
+
+from svea_control.core import (ActuatorParams, ConfigError, ImpedanceController, ImpedanceGains, JointEstimate,
+                               TorqueLoopInput, gains_from_sigma, make_torque_controller, port_tf,
+                               sufficient_condition)
+from svea_control.core import sampled
+
+B, D_J = 1.62, 10.0
+IMP = ImpedanceGains.create(100.0, 20.0)
+
+
+def svea(K_j=400.0):
+    return ActuatorParams.create(B=B, K_j=K_j, D_j=D_J, tau_m_max=1e30)  # linear: never saturates
+
+
+def shipped():
+    act = svea()
+    return act, gains_from_sigma("svea_tc_df", act, 21.5443)
+
+
+def test_expm_matches_scipy():
+    rng = np.random.default_rng(3)
+    for scale in (1e-3, 1.0, 30.0):
+        A = rng.normal(size=(6, 6)) * scale
+        assert np.allclose(sampled.expm(A), scipy.linalg.expm(A), rtol=1e-11, atol=1e-12 * np.exp(6 * scale))
+
+
+@pytest.mark.parametrize("law,extra", [("svea_tc_df", {}), ("svea_tc_vs", {"P_w": 50.0})])
+def test_port_tends_to_the_continuous_31_as_the_rate_grows(law, extra):
+    act = svea(200.0)
+    tg = gains_from_sigma(law, act, 6.0, **extra)
+    w = np.array([0.3, 3.0, 30.0, 300.0])
+    Gc = port_tf(act, IMP, tg)(1j * w)
+    err = [np.max(np.abs(sampled.port_response(act, IMP, tg, r, 0, w) - Gc) / np.abs(Gc)) for r in (1e4, 1e5, 1e6)]
+    assert err[2] < 2e-3
+    # the hold acts as half a period of delay: first order in T
+    assert 8.0 < err[0] / err[1] < 12.0 and 8.0 < err[1] / err[2] < 12.0
+
+
+def _power_by_simulation(act, tg, rate, delay, f, a=1e-3, cycles=30):
+    """Mean power -qdot tau_j over the second half of a sinusoidal link motion, the law's
+    ``step`` on exact samples, the motor integrated by solve_ivp with tau_m held."""
+    dt, w = 1.0 / rate, 2.0 * math.pi * f
+    K, Dj = float(act.K_j[0]), float(act.D_j[0])
+    ctrl, imp = make_torque_controller(act, tg), ImpedanceController(IMP)
+    q = lambda t: a * math.sin(w * t)
+    qd = lambda t: a * w * math.cos(w * t)
+    x = np.zeros(3)                       # theta, thetadot, energy into the port
+    pending = [0.0] * delay
+    steps = int(round(cycles / f / dt))
+    E = np.zeros(steps + 1)
+    for k in range(steps):
+        t = k * dt
+        th, thd = x[0], x[1]
+        tj = K * (th - q(t)) + Dj * (thd - qd(t))
+        sig = (q(t), qd(t), -w * w * q(t), th, thd, tj, K * (thd - qd(t)))
+        est = JointEstimate(*(np.array([v]) for v in sig))
+        inp = TorqueLoopInput(est, imp.tau_d(est.q, est.qdot, np.zeros(1)), imp.tau_d_dot(est.q, est.qdot, est.qddot))
+        pending.append(float(ctrl.step(inp, dt)[0]))
+        u = pending.pop(0)
+
+        def rhs(tt, y, u=u):
+            tj = K * (y[0] - q(tt)) + Dj * (y[1] - qd(tt))
+            return [y[1], (u - tj) / B, -qd(tt) * tj]
+
+        x = solve_ivp(rhs, (t, t + dt), x, rtol=1e-10, atol=1e-15, method="DOP853").y[:, -1]
+        E[k + 1] = x[2]
+    half = int(round(cycles // 2 / f / dt))   # a whole number of motion periods
+    return (E[-1] - E[-1 - half]) / (half * dt)
+
+
+@pytest.mark.parametrize("f", [10.0, 120.0, 300.0])
+def test_mean_port_power_of_the_running_law_is_half_qdot2_re_g(f):
+    # 1 kHz, one cycle late: Re G < 0 near 115 Hz (the port draws energy from the link there)
+    act, tg = shipped()
+    w = 2.0 * math.pi * f
+    G = sampled.port_response(act, IMP, tg, 1000.0, 1, np.array([w]))[0]
+    predicted = 0.5 * (1e-3 * w) ** 2 * G.real
+    measured = _power_by_simulation(act, tg, 1000.0, 1, f)
+    assert measured == pytest.approx(predicted, rel=0.02, abs=1e-3 * abs(predicted))
+    if f == 120.0:
+        assert G.real < 0.0 and measured < 0.0      # energy generated: not passive there
+
+
+def _run_loop(act, tg, rate, delay, link, periods):
+    """The law's ``step`` on the plant integrated exactly (scipy expm), from q = theta = 0.01:
+    the plant state after each period."""
+    dt = 1.0 / rate
+    K, Dj, M = float(act.K_j[0]), float(act.D_j[0]), link.M
+    A = np.array([[0, 1, 0, 0], [-(K + link.K_e) / M, -(Dj + link.D_l) / M, K / M, Dj / M],
+                  [0, 0, 0, 1], [K / B, Dj / B, -K / B, -Dj / B]], dtype=float)
+    E = scipy.linalg.expm(np.block([[A, np.array([[0], [0], [0], [1 / B]])], [np.zeros((1, 5))]]) * dt)
+    Ad, bd = E[:4, :4], E[:4, 4]
+    ctrl, imp = make_torque_controller(act, tg), ImpedanceController(IMP)
+    p = np.array([0.01, 0.0, 0.01, 0.0])
+    pending = [0.0] * delay
+    out = []
+    for _ in range(periods):
+        q, qd, th, thd = p
+        tj = K * (th - q) + Dj * (thd - qd)
+        qdd = (tj - link.D_l * qd - link.K_e * q) / M
+        est = JointEstimate(*(np.array([v]) for v in (q, qd, qdd, th, thd, tj, K * (thd - qd))))
+        inp = TorqueLoopInput(est, imp.tau_d(est.q, est.qdot, np.zeros(1)), imp.tau_d_dot(est.q, est.qdot, est.qddot))
+        pending.append(float(ctrl.step(inp, dt)[0]))
+        p = Ad @ p + bd * pending.pop(0)
+        out.append(p)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("rate,delay,K_j,sigma", [(500.0, 2, 400.0, 21.5443), (500.0, 0, 50.0, 4.5),
+                                                  (3000.0, 2, 50.0, 4.0), (3000.0, 1, 400.0, 21.5443)])
+def test_one_period_map_is_the_running_loop_and_its_radius_its_growth(rate, delay, K_j, sigma):
+    act = svea(K_j)
+    tg = gains_from_sigma("svea_tc_df", act, sigma)
+    link = sampled.Link(M=1.0, D_l=0.01, K_e=1e4)
+    Phi = sampled.closed_loop_matrix(act, IMP, tg, rate, delay, link)
+    rho = sampled.closed_loop(act, IMP, tg, rate, delay, link).spectral_radius[0]
+    periods = int(min(3000, 20.0 / abs(math.log(rho))))      # far from saturation when unstable
+    sim = _run_loop(act, tg, rate, delay, link, periods)
+    z = np.zeros(Phi.shape[0])
+    z[:4] = [0.01, 0.0, 0.01, 0.0]
+    scale = np.abs(sim).max(axis=0)
+    for k in range(periods):
+        z = Phi @ z
+        assert np.all(np.abs(z[:4] - sim[k]) <= 1e-8 * scale), k
+    grew = np.linalg.norm(sim[-1]) / np.linalg.norm(sim[0])
+    assert (grew > 1.0) == (rho > 1.0)
+
+
+def _fig8_unstable(rate, delay):
+    """Fig. 8 cells (sigma 2-10, K_j 50-600, M = 1, D_l = 0.01, K_e = 1e4) that meet (48)
+    and are unstable as sampled."""
+    link = sampled.Link(M=1.0, D_l=0.01, K_e=1e4)
+    met, bad = 0, []
+    for K_j in np.linspace(50.0, 600.0, 12):
+        act = svea(K_j)
+        for sigma in np.linspace(2.0, 10.0, 17):
+            tg = gains_from_sigma("svea_tc_df", act, sigma)
+            if not sufficient_condition(act, IMP, tg).satisfied:
+                continue
+            met += 1
+            if not sampled.closed_loop(act, IMP, tg, rate, delay, link).stable:
+                bad.append((K_j, sigma))
+    return met, bad
+
+
+def test_fig8_cells_that_meet_48_and_fail_sampled():
+    met, at3k = _fig8_unstable(3000.0, 0)
+    assert met > 50 and len(at3k) <= 1
+    for K_j, sigma in at3k:   # only a nearly undamped cell at the (48) boundary tips over at 3 kHz
+        act = svea(K_j)
+        tg = gains_from_sigma("svea_tc_df", act, sigma)
+        link = sampled.Link(M=1.0, D_l=0.01, K_e=1e4)
+        rho_c = sampled.closed_loop(act, IMP, tg, 1e6, 0, link).spectral_radius[0]
+        assert 0.0 < -1e6 * math.log(rho_c) < 0.1      # continuous decay rate [1/s]
+    _, at3k_2 = _fig8_unstable(3000.0, 2)
+    _, at1k_1 = _fig8_unstable(1000.0, 1)
+    _, at500 = _fig8_unstable(500.0, 0)
+    assert 0 < len(at3k_2) < len(at1k_1)
+    assert len(at500) >= 3
+    # the failures are the cells just above the (48) boundary sigma^2 - sigma = 5 + 0.1 K_j
+    s48 = lambda K_j: 0.5 * (1.0 + math.sqrt(1.0 + 4.0 * (5.0 + 0.1 * K_j)))
+    assert all(0.0 < sigma - s48(K_j) < 2.5 for K_j, sigma in at3k_2 + at1k_1 + at500)
+
+
+def test_shipped_gains_robust_at_3khz_and_not_at_500hz_two_cycles_late():
+    act, tg = shipped()
+    link = sampled.Link(M=1.0, D_l=0.01)
+    ok = sampled.robust_check(act, IMP, tg, 3000.0, 0, K_e_max=1e4, D_e_max=10.0, link=link)
+    assert ok.stable and ok.decay_rate > 0.0
+    bad = sampled.robust_check(act, IMP, tg, 500.0, 2, K_e_max=1e4, D_e_max=10.0, link=link)
+    assert not bad.stable
+    r = bad.reason()
+    assert "500 Hz" in r and "2 cycle(s)" in r and "spectral radius" in r
+
+
+def test_port_check_reports_the_damping_the_hold_costs():
+    act, tg = shipped()
+    fast = sampled.port_check(act, IMP, tg, 1e6, 0)
+    r3k = sampled.port_check(act, IMP, tg, 3000.0, 0)
+    # the shortfall is first order in the period (cf. Colgate's b > K T / 2 for a sampled wall)
+    assert fast.damping_needed / r3k.damping_needed == pytest.approx(3000.0 / 1e6, rel=0.3)
+    r3k2 = sampled.port_check(act, IMP, tg, 3000.0, 2)
+    # a held, late spring draws energy: the shortfall grows with the delay
+    assert 0.0 < r3k.damping_needed < r3k2.damping_needed
+    assert r3k.margin == pytest.approx(r3k.min_re / 20.0)
+    assert "3000 Hz" in r3k.reason() and "margin" in r3k.reason()
+
+
+@pytest.mark.parametrize("kw,name", [({"rate_hz": 0.0}, "rate_hz"), ({"rate_hz": math.nan}, "rate_hz"),
+                                     ({"delay": -1}, "delay_cycles"), ({"delay": 1.5}, "delay_cycles"),
+                                     ({"delay": True}, "delay_cycles")])
+def test_bad_rate_or_delay_is_named(kw, name):
+    act, tg = shipped()
+    args = {"rate_hz": 3000.0, "delay": 0} | kw
+    with pytest.raises(ConfigError) as e:
+        sampled.port_check(act, IMP, tg, args["rate_hz"], args["delay"])
+    assert e.value.name == name
+
+
+def test_bad_link_is_named():
+    with pytest.raises(ConfigError, match="M"):
+        sampled.Link(M=0.0)
+    with pytest.raises(ConfigError, match="K_e"):
+        sampled.Link(K_e=-1.0)
