@@ -150,3 +150,42 @@ def test_bad_input_exits_2_naming_what_is_wrong(capsys, extra, names):
     err = capsys.readouterr().err
     assert ei.value.code == 2 and names in err.strip().splitlines()[-1], err
     assert "--Li" not in err and "Traceback" not in err
+
+
+# -- the sampled loop (--rate) ------------------------------------------------------------
+
+SOFT = ["check", "--actuator", "svea", "--B", "1.62", "--Kj", "50", "--Dj", "10", "--Kp", "100", "--Kd", "20",
+        "--sigma", "4.5", "--M", "1", "--Dl", "0.01", "--ke", "1e4"]
+
+
+def test_sampled_key_at_a_rate_and_delay(tmp_path):
+    r = run_json(tmp_path, [*SOFT, "--rate", "3000", "--delay", "0", "--ke-max", "1e4", "--de-max", "10"])
+    assert r["sufficient_condition"] is True          # (48) holds: sigma 4.5 > 3.70 at K_j = 50
+    s = r["sampled"]
+    assert s["rate_hz"] == 3000.0 and s["delay_cycles"] == 0
+    assert isinstance(s["passive"], bool) and isinstance(s["margin"], float)
+    assert s["stable_with_ke"] is True and s["spectral_radius"] < 1.0
+    assert s["robust_stable"] is True and s["robust_spectral_radius"] < 1.0
+
+
+def test_the_same_gains_fail_at_500_hz_and_strict_says_so(tmp_path):
+    r = run_json(tmp_path, [*SOFT, "--rate", "500"])
+    assert r["sufficient_condition"] is True and r["sampled"]["stable_with_ke"] is False
+    assert r["sampled"]["spectral_radius"] > 1.0
+    assert main([*SOFT, "--rate", "500", "--strict", "--json", os.devnull]) == 1
+    assert main([*SOFT, "--rate", "3000", "--strict", "--json", os.devnull]) == 0
+
+
+@pytest.mark.parametrize("extra,names", [
+    (["--rate", "3000", "--delay", "-1"], "--delay"),
+    (["--rate", "3000", "--delay", "1.5"], "--delay"),
+    (["--rate", "nan"], "--rate"),
+    (["--rate", "3000", "--M", "0"], "--M"),
+    (["--rate", "3000", "--ke-max", "-1"], "--ke-max"),
+    ([], "--rate"),                                   # --ke without a rate
+])
+def test_bad_sampled_input_exits_2(capsys, extra, names):
+    with pytest.raises(SystemExit) as ei:
+        main([*SOFT, *extra])
+    err = capsys.readouterr().err
+    assert ei.value.code == 2 and names in err.strip().splitlines()[-1], err

@@ -8,6 +8,18 @@ prints (or writes) ``{"sufficient_condition", "margin", "hurwitz", "positive_rea
 SEA TC-DF (10)+(12) against (25)-(27), SvEA TC-DF (16)+(18) against (39); the
 exact verdict (Hurwitz torque loop, positive real (-qdot -> tau_j - tau_g)) is
 reported beside it.  Vector values (one per joint) are comma separated.
+
+With ``--rate HZ [--delay CYCLES]`` the loop is also judged as it runs
+(:mod:`svea_control.core.sampled`): key ``sampled`` with ``rate_hz``,
+``delay_cycles``, the port's ``passive`` and ``margin``; with ``--ke`` (a spring on a
+link ``--M``, ``--Dl``) ``stable_with_ke`` and ``spectral_radius``; with ``--ke-max``
+(and ``--de-max``) ``robust_stable`` against every spring and damper up to those bounds.
+
+    svea-gains check --actuator svea --B 1.62 --Kj 400 --Dj 10 --Kp 100 --Kd 20 \\
+        --sigma 21.5443 --rate 1000 --delay 1 --ke 1e4 --M 1 --Dl 0.01 --json -
+
+Exit codes: 0 checked; 1 with ``--strict`` when a requested condition fails (the
+sufficient condition, ``stable_with_ke``, ``robust_stable``); 2 bad input.
 """
 
 from __future__ import annotations
@@ -19,8 +31,10 @@ import sys
 from typing import Any, Sequence
 
 from svea_control.cli.argtypes import parse_args
+from svea_control.cli.argtypes import finite, int_in, positive
 from svea_control.core import (ActuatorParams, ConfigError, ImpedanceGains, TorqueGains, exact_check,
                                gains_from_sigma, sigma_min, sufficient_condition)
+from svea_control.core import sampled
 
 LAW = {"sea": "sea_tc_df", "svea": "svea_tc_df"}
 FLAG = {"actuator.B": "--B", "actuator.K_j": "--Kj", "actuator.D_j": "--Dj", "impedance.K_p": "--Kp",
@@ -63,8 +77,30 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--Ld", type=_floats, default=None, help="torque-loop D gain (sea only)")
     c.add_argument("--Li", type=_floats, default=None, help="torque-loop I gain (0: PD/P variant)")
     c.add_argument("--json", metavar="PATH", default=None, help="write the verdict as JSON to PATH ('-': stdout)")
-    c.add_argument("--strict", action="store_true", help="exit 1 unless the sufficient condition holds")
+    c.add_argument("--strict", action="store_true",
+                   help="exit 1 unless the sufficient condition holds (and, when asked for, stable_with_ke "
+                        "and robust_stable)")
+    s = c.add_argument_group("sampled loop (core/sampled.py)")
+    s.add_argument("--rate", type=positive, default=None, metavar="HZ", help="control rate: judge the sampled loop")
+    s.add_argument("--delay", type=int_in(0, 1000), default=0, metavar="CYCLES",
+                   help="whole periods between the state and its command's application (default 0)")
+    s.add_argument("--ke", type=_nonneg_float, default=None, metavar="K",
+                   help="environment spring [Nm/rad]: closed-loop stability against it")
+    s.add_argument("--M", type=positive, default=1.0, help="link inertia [kg m^2] (default 1)")
+    s.add_argument("--Dl", type=_nonneg_float, default=0.0, help="link viscous friction [Nm s/rad] (default 0)")
+    s.add_argument("--Dm", type=_nonneg_float, default=0.0, help="motor viscous friction [Nm s/rad] (default 0)")
+    s.add_argument("--ke-max", type=_nonneg_float, default=None, metavar="K",
+                   help="robust stability against every spring up to K [Nm/rad]")
+    s.add_argument("--de-max", type=_nonneg_float, default=0.0, metavar="D",
+                   help="... and every damper up to D [Nm s/rad] (default 0)")
     return p
+
+
+def _nonneg_float(text: str) -> float:
+    v = finite(text)
+    if v < 0.0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
+    return v
 
 
 def check(args: argparse.Namespace) -> dict[str, Any]:
@@ -99,7 +135,7 @@ def check(args: argparse.Namespace) -> dict[str, Any]:
     cond = sufficient_condition(act, imp, tg)
     ex = exact_check(act, imp, tg)
     smin = sigma_min(law, act, imp)
-    return {
+    out = {
         "sufficient_condition": cond.satisfied,
         "margin": cond.margin,
         "hurwitz": ex.hurwitz,
@@ -113,6 +149,36 @@ def check(args: argparse.Namespace) -> dict[str, Any]:
         "pr_index": _scalar_or_list(ex.pr_index),
         "sigma_min": smin if math.isfinite(smin) else None,
     }
+    if args.rate is not None:
+        out["sampled"] = sampled_verdict(args, act, imp, tg)
+    elif args.ke is not None or args.ke_max is not None or args.delay:
+        raise ConfigError("--rate", "--delay, --ke and --ke-max judge the sampled loop: give its --rate")
+    return out
+
+
+def _num(v: float) -> float | None:
+    return v if math.isfinite(v) else None
+
+
+def sampled_verdict(args: argparse.Namespace, act: ActuatorParams, imp: ImpedanceGains,
+                    tg: TorqueGains) -> dict[str, Any]:
+    """The ``sampled`` key: the port verdict, and stability against --ke / up to --ke-max."""
+    port = sampled.port_check(act, imp, tg, args.rate, args.delay, D_m=args.Dm)
+    r: dict[str, Any] = {"rate_hz": args.rate, "delay_cycles": args.delay, "passive": port.passive,
+                         "margin": _num(port.margin), "damping_needed": _num(port.damping_needed),
+                         "worst_hz": _scalar_or_list(port.worst_hz),
+                         "torque_loop_radius": _scalar_or_list(port.torque_loop_radius),
+                         "reason": port.reason()}
+    link = sampled.Link(M=args.M, D_l=args.Dl, D_m=args.Dm)
+    if args.ke is not None:
+        cl = sampled.closed_loop(act, imp, tg, args.rate, args.delay,
+                                 sampled.Link(M=args.M, D_l=args.Dl, K_e=args.ke, D_m=args.Dm))
+        r.update(K_e=args.ke, stable_with_ke=cl.stable, spectral_radius=_scalar_or_list(cl.spectral_radius))
+    if args.ke_max is not None:
+        rb = sampled.robust_check(act, imp, tg, args.rate, args.delay, args.ke_max, args.de_max, link)
+        r.update(robust_stable=rb.stable, robust_spectral_radius=rb.spectral_radius,
+                 robust_worst={"K_e": rb.worst[0], "D_e": rb.worst[1]}, robust_reason=rb.reason())
+    return r
 
 
 def _summary(r: dict[str, Any]) -> str:
@@ -127,6 +193,14 @@ def _summary(r: dict[str, Any]) -> str:
     ]
     if r["sigma_min"] is not None:
         lines.append(f"sigma_min (tuning rule) {r['sigma_min']:.4f}")
+    sd = r.get("sampled")
+    if sd is not None:
+        lines.append(f"sampled port          {sd['reason']}")
+        if "stable_with_ke" in sd:
+            lines.append(f"stable with K_e={sd['K_e']:g}  {yes[sd['stable_with_ke']]}  "
+                         f"(spectral radius {sd['spectral_radius']})")
+        if "robust_stable" in sd:
+            lines.append(f"robust                {sd['robust_reason']}")
     return "\n".join(lines)
 
 
@@ -148,9 +222,15 @@ def main(argv: Sequence[str] | None = None) -> int:
                     json.dump(result, fh, indent=2)
             except OSError as exc:
                 parser.exit(2, f"svea-gains: error: --json: cannot write {args.json}: {exc.strerror or exc}\n")
-    if args.strict and not result["sufficient_condition"]:
+    if args.strict and not strict_ok(result):
         return 1
     return 0
+
+
+def strict_ok(result: dict[str, Any]) -> bool:
+    """Every condition that was asked for holds (what ``--strict`` exits 1 on)."""
+    sd = result.get("sampled", {})
+    return bool(result["sufficient_condition"] and sd.get("stable_with_ke", True) and sd.get("robust_stable", True))
 
 
 if __name__ == "__main__":
