@@ -7,6 +7,9 @@ measured in one process with no DDS peer, against two references in the same run
   separate controller nodes computed per cycle): the baseline for the shared chain;
 * ``numpy_op`` -- one numpy add on 1-element arrays: the machine's per-operation floor.
 
+``observer_us`` is what the online passivity observer (core/observer.py, reaction warn)
+adds to the chain per cycle, measured as the chain with it minus the chain without.
+
     python bench/cycle_cost.py [--cycles 20000] [--json bench/results/cycle_cost.json]
 """
 
@@ -32,16 +35,19 @@ def best_of(fn, reps: int = 5) -> float:
     return best
 
 
-def chain_for(system: str, controller: str, split: bool):
+def chain_for(system: str, controller: str, split: bool, observer: bool = False):
     """The chain of the composed cycle, or (``split``) the per-node baseline: a signal
-    chain per controller, each computing every signal (as two separate nodes did)."""
+    chain per controller, each computing every signal (as two separate nodes did);
+    ``observer``: with the torque node's passivity observer in the torque stage."""
+    from svea_control.core.observer import PassivityObserver
     from svea_control.runtime import ControllerChain, ImpedanceStage, SignalFrontEnd, TorqueStage
     from svea_sim.runner import load_setup
 
     s = load_setup(system, controller, "main")
     sim = s.simulation()
     sp = sim.signal
-    ch = ControllerChain(ImpedanceStage(sim.impedance), sp, TorqueStage(sim.torque, sp.dt), sp,
+    obs = PassivityObserver(1, sp.dt) if observer else None
+    ch = ControllerChain(ImpedanceStage(sim.impedance), sp, TorqueStage(sim.torque, sp.dt, observer=obs), sp,
                          s.scenario.q_d_ns, 1)
     if split:
         ch.front = SignalFrontEnd(sp, 1)
@@ -104,10 +110,14 @@ def main() -> int:
     for system, ctl in LAWS:
         _, _, shared = chain_for(system, ctl, split=False)
         _, _, split = chain_for(system, ctl, split=True)
+        _, _, with_obs = chain_for(system, ctl, split=False, observer=True)
         t_shared = best_of(lambda: per_cycle(shared.update, rs))
         t_split = best_of(lambda: per_cycle(split.update, rs))
+        t_obs = best_of(lambda: per_cycle(with_obs.update, rs))
         rows.append({"controller": ctl, "chain_us": t_shared * 1e6, "two_chains_us": t_split * 1e6,
-                     "ratio_to_two_chains": t_shared / t_split, "numpy_ops_equivalent": t_shared / floor})
+                     "ratio_to_two_chains": t_shared / t_split, "numpy_ops_equivalent": t_shared / floor,
+                     "chain_with_observer_us": t_obs * 1e6, "observer_us": (t_obs - t_shared) * 1e6,
+                     "observer_numpy_ops": (t_obs - t_shared) / floor})
     s, sim, _ = chain_for(*LAWS[0], split=False)
     from svea_sim.joint import SimulatedJoint
     j = SimulatedJoint(sim.plant, sim.signal.rate_hz, s.scenario.q0)
@@ -128,7 +138,8 @@ def main() -> int:
     for r in rows:
         print(f"{r['controller']:22s} chain {r['chain_us']:5.1f} us  two chains {r['two_chains_us']:5.1f} us  "
               f"ratio {r['ratio_to_two_chains']:.2f}  = {r['numpy_ops_equivalent']:.0f} numpy ops; "
-              f"with the publishes {r['chain_us'] + t_pub * 1e6:.1f} us")
+              f"with the publishes {r['chain_us'] + t_pub * 1e6:.1f} us; the observer adds "
+              f"{r['observer_us']:.1f} us ({r['observer_numpy_ops']:.0f} numpy ops)")
     return 0
 
 

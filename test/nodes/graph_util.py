@@ -157,6 +157,12 @@ class Procs:
                          for p in self.procs)
 
 
+#: Controller parameters for graphs that run the shipped gains below the rate their
+#: sampled loop holds a 1e4 Nm/rad contact at one cycle of delay (250 Hz: the virtual CAN
+#: joint's rate in the hardware tests); those tests exercise the plumbing, not the contact.
+NO_SAMPLED_GUARD = {"sampled_guard": False}
+
+
 def controller_at_rate(tmp_path: Path, rate_hz: float, name: str = "sim_svea_tc_df") -> Path:
     """The shipped controller file rewritten for another control rate (same gains and
     filters; every filter cut-off must stay below the new Nyquist frequency)."""

@@ -26,7 +26,8 @@ from svea_control.core.config import resolve_config
 from svea_msgs_py import qos
 from svea_msgs_py.convert import TimedSetpoint, stamp_to_ns
 
-from graph_util import IMPEDANCE_MODULE, PLANT_MODULE, TORQUE_MODULE, controller_at_rate, wait_for, write_params
+from graph_util import (IMPEDANCE_MODULE, NO_SAMPLED_GUARD, PLANT_MODULE, TORQUE_MODULE, controller_at_rate, wait_for,
+                        write_params)
 
 RATE = 250.0
 HW_MODULE = "svea_sim.nodes.hardware_sim"
@@ -48,7 +49,7 @@ def system_without_coulomb(tmp_path: Path) -> Path:
 def params(tmp_path: Path, extra: dict | None = None) -> Path:
     ctl = str(controller_at_rate(tmp_path, RATE))
     system = str(system_without_coulomb(tmp_path))
-    common = {"system_file": system, "controller_file": ctl, "tau_d_max_age": 5}
+    common = {"system_file": system, "controller_file": ctl, "tau_d_max_age": 5, **NO_SAMPLED_GUARD}
     d = {"/svea/hardware": {"ros__parameters": {"rate_hz": RATE, "profile_file": "dlr_bench", "rx_budget": 0.8,
                                                 # 200 ms: CI load starves this process for a few cycles at times
                                                 "silent_cycles": 50,
@@ -260,7 +261,8 @@ def test_main_scenario_through_the_hardware_graph_matches_the_plant_node(domain,
                                   hardware=hw, timeout=120.0, deployment="separate",
                                   # the watchdog as in the graphs above (400 ms): under CI load a
                                   # controller process has been seen to stall for 330 ms
-                                  extra={"torque_controller": {"tau_d_max_age": 5},
+                                  extra={"torque_controller": {"tau_d_max_age": 5, **NO_SAMPLED_GUARD},
+                                         "impedance_controller": NO_SAMPLED_GUARD,
                                          "hardware" if hw else "plant": {"watchdog_cycles": 100}}),
                         log=lambda *_: None)
         logs = "\n".join(f"--- {p.name}\n{p.read_text()[-2000:]}" for p in sorted(out.glob("*.log")))

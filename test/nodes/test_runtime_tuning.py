@@ -237,3 +237,49 @@ def test_filter_cutoff_change_is_accepted_and_nodes_keep_running(ros, controller
     assert get_values(ros, ic, ["fc_qdot"])["fc_qdot"] == 60.0
     codes = procs.stop()
     assert codes == {"torque_controller": 0, "impedance_controller": 0}, procs.describe()
+
+
+# -- the sampled guard: the control rate and the delay ------------------------------------------
+
+@pytest.fixture
+def controllers_500hz(procs, ros):
+    """Both nodes at 500 Hz in separate processes (the guard assumes 1 cycle of delay)."""
+    args = ["-p", "rate_hz:=500.0"]
+    torque = procs.start("torque_controller", TORQUE_MODULE, args)
+    imp = procs.start("impedance_controller", IMPEDANCE_MODULE, args)
+    tc, ic = ros.param_client(TORQUE), ros.param_client(IMPEDANCE)
+    d = ros.wait_diag(TORQUE, lambda d: True, timeout=20.0)
+    ros.wait_diag(IMPEDANCE, lambda d: True, timeout=20.0)
+    assert torque.alive() and imp.alive(), procs.describe()
+    assert int(d["guard_delay_cycles"]) == 1 and float(d["sampled_decay_rate"]) > 0.0, d
+    return tc, ic
+
+
+def test_sampled_guard_refuses_a_sigma_the_sampled_loop_cannot_hold(ros, controllers_500hz):
+    tc, ic = controllers_500hz
+    # sigma = 8 meets (39) with K_d = 20, but at 500 Hz one cycle late the loop on the
+    # joint's link (system file: M = 1, D_l = 0.01, motor friction 10) is unstable
+    # against some spring up to 1e4 Nm/rad (core/sampled.py, checked in test_sampled.py)
+    assert holds(K_D0, 8.0)
+    res = set_one(ros, tc, "sigma", [8.0])
+    assert not res.successful
+    for part in ("500 Hz", "1 cycle(s) of delay", "spectral radius", "decay rate", "allow_unsafe_gains"):
+        assert part in res.reason, res.reason
+    assert get_values(ros, tc, ["sigma"])["sigma"] == pytest.approx([SIGMA0])
+    # further from the (39) boundary the sampled loop holds: accepted
+    res = set_one(ros, tc, "sigma", [9.0])
+    assert res.successful, res.reason
+    # the impedance node judges its own changes the same way (with the torque node's new sigma)
+    wait_margin(ros, IMPEDANCE, K_D0, 9.0)
+    assert holds(40.0, 9.0)
+    res = set_one(ros, ic, "damping", [40.0])
+    assert res.successful == bool(_sampled_ok(40.0, 9.0)), res.reason
+
+
+def _sampled_ok(K_d: float, sigma: float) -> bool:
+    from svea_control.core.guard import SampledGuard, check_gains
+    from svea_control.core.sampled import Link
+    tg = gains_from_sigma("svea_tc_df", SYSTEM.actuator, [sigma], load_comp=1.0, gravity_ff=True)
+    link = Link(M=SYSTEM.plant["M"], D_l=SYSTEM.plant["D_l"], D_m=SYSTEM.plant["motor_viscous"])
+    return check_gains(SYSTEM.actuator, ImpedanceGains.create([K_P], [K_d], n=1), tg,
+                       sampled=SampledGuard(500.0, 1, link)).accepted

@@ -16,7 +16,7 @@ import pytest
 
 from svea_sim.bringup import NODE_MODULES, RunConfig, node_parameters
 
-from graph_util import Procs, controller_at_rate, next_domain_id, wait_for, write_params
+from graph_util import NO_SAMPLED_GUARD, Procs, controller_at_rate, next_domain_id, wait_for, write_params
 
 ROUNDS = int(os.environ.get("SVEA_SIGINT_ROUNDS", "2"))
 EXIT_S = 2.0
@@ -27,7 +27,8 @@ DEPLOYMENTS = {
     "separate": (dict(deployment="separate", rate_hz=500.0),
                  [("plant", NODE_MODULES["plant"], []), ("torque_controller", NODE_MODULES["torque_controller"], []),
                   ("impedance_controller", NODE_MODULES["impedance_controller"], [])]),
-    "separate_hardware": (dict(deployment="separate", rate_hz=250.0, hardware=True),
+    "separate_hardware": (dict(deployment="separate", rate_hz=250.0, hardware=True,
+                               extra={"torque_controller": NO_SAMPLED_GUARD, "impedance_controller": NO_SAMPLED_GUARD}),
                           [("hardware", NODE_MODULES["hardware"], []),
                            ("torque_controller", NODE_MODULES["torque_controller"], []),
                            ("impedance_controller", NODE_MODULES["impedance_controller"], [])]),

@@ -18,6 +18,9 @@ topic                  type                        content
                                                    from header.stamp on
 ``tau_ext``            sensor_msgs/JointState      timed external torque (simulated plant):
                                                    effort, effective from header.stamp on
+``passivity_observer`` sensor_msgs/JointState      the torque node's passivity observer: position
+                                                   G, velocity the excess G - min G [J], effort
+                                                   the added damping alpha [Nm s/rad]
 ``/diagnostics``       diagnostic_msgs/            loop rate, latency, late cycles, passivity
                        DiagnosticArray             margin, faults
 ``/clock``             rosgraph_msgs/Clock         simulated time (plant in lockstep mode)
@@ -43,6 +46,7 @@ TAU_D = "tau_d"
 MOTOR_TORQUE_CMD = "motor_torque_cmd"
 Q_D = "q_d"
 TAU_EXT = "tau_ext"
+PASSIVITY_OBSERVER = "passivity_observer"
 DIAGNOSTICS = "/diagnostics"
 CLOCK = "/clock"
 

@@ -22,6 +22,7 @@ import numpy as np
 from svea_control.core import (ActuatorParams, ConfigError, GravityModel, ImpedanceController,
                                ImpedanceGains, JointEstimate, SignalChainParams, TorqueGains, TorqueLoopInput,
                                make_torque_controller)
+from svea_control.core.observer import ObserverParams, PassivityObserver
 
 from svea_control.runtime import ControlCycle, ControllerChain, ImpedanceStage, TorqueStage
 
@@ -85,8 +86,11 @@ class Simulation:
 
     def __init__(self, actuator: ActuatorParams, plant: PlantParams, impedance: ImpedanceGains,
                  torque: TorqueGains, signal: SignalChainParams | None = None,
-                 gravity: GravityModel | None = None) -> None:
+                 gravity: GravityModel | None = None, observer: ObserverParams | None = None) -> None:
         self.actuator = actuator
+        self.gravity = gravity
+        self.observer_params = observer
+        self.observer: PassivityObserver | None = None
         self.plant = FJRPlant(actuator, plant, gravity)
         self.impedance = ImpedanceController(impedance, gravity)
         self.torque = make_torque_controller(actuator, torque, gravity)
@@ -112,7 +116,9 @@ class Simulation:
         plant = self.plant
         joint = SimulatedJoint(plant, sp.rate_hz, scenario.q0, substeps=substeps, tau_ext=scenario.tau_ext_ns)
         self.torque.reset()
-        tq = TorqueStage(self.torque, sp.dt)
+        if self.observer_params is not None:   # the nodes' online passivity observer, in the cycle
+            self.observer = PassivityObserver(self.n, sp.dt, self.observer_params, self.gravity)
+        tq = TorqueStage(self.torque, sp.dt, observer=self.observer)
         chain = ControllerChain(ImpedanceStage(self.impedance), sp, tq, sp, scenario.q_d_ns, self.n)
         cycle = ControlCycle(joint, chain, delay_samples=sp.delay_samples)
         log = _Log(steps, self.n)

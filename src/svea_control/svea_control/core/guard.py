@@ -1,6 +1,8 @@
 """Passivity guard for runtime gain changes: a proposed (K_p, K_d, torque gains)
 combination is checked against the sufficient condition of its law ((25)-(27) or
-(39)) before it may take effect."""
+(39)) before it may take effect, and -- with a :class:`SampledGuard` -- against the
+sampled loop at the control rate and delay (:func:`~.sampled.robust_check`: stable
+against every spring and damper up to a bound).  ``allow_unsafe`` overrides both."""
 
 from __future__ import annotations
 
@@ -11,18 +13,35 @@ import numpy as np
 
 from .params import ActuatorParams, ImpedanceGains, TorqueGains
 from .passivity import sufficient_condition
+from .sampled import Link, robust_check
+
+
+@dataclass(frozen=True)
+class SampledGuard:
+    """What the sampled check of the guard assumes: the control rate, the delay in
+    whole cycles between a state and its command's application, the link (M, D_l, D_m)
+    and the environments (springs up to ``K_e_max``, dampers up to ``D_e_max``)."""
+
+    rate_hz: float
+    delay_cycles: int
+    link: Link
+    K_e_max: float = 1e4
+    D_e_max: float = 10.0
 
 
 @dataclass(frozen=True)
 class GuardVerdict:
     """``accepted``: the change may be applied; ``unsafe``: it violates the
     condition and is applied only because the operator allowed unsafe gains;
-    ``reason``: one line naming the condition and its margin."""
+    ``reason``: one line naming the condition and its margin; ``sampled_decay_rate``
+    [1/s]: the sampled loop's slowest decay over the environments checked (negative:
+    unstable; NaN: not checked)."""
 
     accepted: bool
     unsafe: bool
     margin: float
     reason: str
+    sampled_decay_rate: float = math.nan
 
 
 def _fmt(a: np.ndarray) -> str:
@@ -43,21 +62,28 @@ def describe(impedance: ImpedanceGains, torque: TorqueGains) -> str:
 
 
 def check_gains(actuator: ActuatorParams, impedance: ImpedanceGains, torque: TorqueGains,
-                allow_unsafe: bool = False) -> GuardVerdict:
-    """Verdict on running ``torque.law`` with these gains."""
+                allow_unsafe: bool = False, sampled: SampledGuard | None = None) -> GuardVerdict:
+    """Verdict on running ``torque.law`` with these gains (at ``sampled``'s rate and delay)."""
     cond = sufficient_condition(actuator, impedance, torque)
     m = cond.margin
     what = f"{torque.law} with {describe(impedance, torque)}"
     if cond.satisfied:
-        return GuardVerdict(True, False, m, f"passivity condition {cond.worst} holds (relative margin {m:+.4f}) "
-                                            f"for {what}")
-    if not cond.values:
-        core = f"{cond.note}: {what}"
+        ok = f"passivity condition {cond.worst} holds (relative margin {m:+.4f}) for {what}"
+        if sampled is None:
+            return GuardVerdict(True, False, m, ok)
+        rb = robust_check(actuator, impedance, torque, sampled.rate_hz, sampled.delay_cycles, sampled.K_e_max,
+                          sampled.D_e_max, sampled.link)
+        if rb.stable:
+            return GuardVerdict(True, False, m, f"{ok}; {rb.reason()}", rb.decay_rate)
+        core = f"{rb.reason()}, for {what} (continuous condition {cond.worst} holds)"
+        decay = rb.decay_rate
+    elif not cond.values:
+        core, decay = f"{cond.note}: {what}", math.nan
     else:
-        core = f"passivity condition {cond.worst} violated (relative margin {m:+.4f}) for {what}"
+        core, decay = f"passivity condition {cond.worst} violated (relative margin {m:+.4f}) for {what}", math.nan
     if allow_unsafe:
-        return GuardVerdict(True, True, m, f"applied although {core} (allow_unsafe_gains is set)")
-    return GuardVerdict(False, False, m, f"rejected: {core}; set allow_unsafe_gains to apply it anyway")
+        return GuardVerdict(True, True, m, f"applied although {core} (allow_unsafe_gains is set)", decay)
+    return GuardVerdict(False, False, m, f"rejected: {core}; set allow_unsafe_gains to apply it anyway", decay)
 
 
 def margin_or_nan(v: GuardVerdict) -> float:

@@ -16,8 +16,9 @@ from svea_msgs_py import qos, topics
 from svea_msgs_py.convert import LinkState, MessageError
 
 from ..core.config import load_controller, load_system, resolve_config
-from ..core.guard import GuardVerdict
-from ..core.params import ActuatorParams
+from ..core.guard import GuardVerdict, SampledGuard
+from ..core.params import ActuatorParams, ConfigError
+from ..core.sampled import Link
 from ..timing import LatencyWindow, RateMeter
 from .common import declare, diagnostics_msg, print_summary, status
 from .lifecycle import SUCCESS, ManagedNode, bring_up, declare_autostart, lifecycle_state
@@ -82,6 +83,38 @@ class ControllerNode(ManagedNode):
         declare(self, "trigger", "topic", trigger_help, read_only=True)
         declare(self, "joint_names", topics.joint_names(self.n), "joint names", read_only=True)
         declare(self, "qos_reliable", True, "reliable (true) or best-effort cyclic topics", read_only=True)
+        self.guard_spec = self._declare_sampled_guard()
+
+    def _declare_sampled_guard(self) -> SampledGuard | None:
+        """The sampled check of the passivity guard (core/sampled.py): its rate, delay,
+        link and environment bound, from parameters (the link from the system file)."""
+        plant = self.system.plant or {}
+        on = declare(self, "sampled_guard", True, "also refuse gains whose sampled loop (rate_hz, "
+                     "guard_delay_cycles) is unstable against a spring up to guard_K_e_max and a damper up to "
+                     "guard_D_e_max on the link", read_only=True)
+        delay = declare(self, "guard_delay_cycles", -1, "cycles between a state and the application of its command "
+                        "that the sampled guard assumes; -1: the deployment's (0 with trigger direct, where the "
+                        "law answers within the joint's cycle; 1 otherwise)", lo=-1, hi=1000, integer=True,
+                        read_only=True)
+        K_e = declare(self, "guard_K_e_max", 1e4, "stiffest environment spring the sampled guard checks [Nm/rad]",
+                      lo=0.0, hi=1e9, read_only=True)
+        D_e = declare(self, "guard_D_e_max", 10.0, "largest environment damper the sampled guard checks [Nm s/rad]",
+                      lo=0.0, hi=1e6, read_only=True)
+        M = declare(self, "link_inertia", float(plant.get("M", 0.0)), "link inertia [kg m^2] (system file "
+                    "plant.M; hardware, read-only)", lo=0.0, read_only=True)
+        D_l = declare(self, "link_damping", float(plant.get("D_l", 0.0)), "link viscous friction [Nm s/rad] "
+                      "(system file plant.D_l; hardware, read-only)", lo=0.0, read_only=True)
+        D_m = declare(self, "motor_damping", float(plant.get("motor_viscous", 0.0)), "motor viscous friction "
+                      "[Nm s/rad] (system file plant.motor_viscous; hardware, read-only)", lo=0.0, read_only=True)
+        if not on:
+            return None
+        if not M > 0.0:
+            raise ConfigError("link_inertia", "the sampled guard needs the link inertia: set link_inertia (or "
+                              "plant.M in the system file), or turn sampled_guard off")
+        if delay < 0:
+            delay = 0 if self.get_parameter("trigger").value == "direct" else 1
+        return SampledGuard(float(self.get_parameter("rate_hz").value), int(delay),
+                            Link(M=float(M), D_l=float(D_l), D_m=float(D_m)), float(K_e), float(D_e))
 
     def start_common(self) -> None:
         """Diagnostics, services and the parameter guard (after the subclass is set up)."""
@@ -145,6 +178,10 @@ class ControllerNode(ManagedNode):
     def diagnostic_values(self) -> dict[str, Any]:
         return {}
 
+    def warning(self) -> str:
+        """A condition worth a WARN on /diagnostics ('' when none)."""
+        return ""
+
     def _on_set_parameters(self, params):  # pragma: no cover - every subclass overrides
         raise NotImplementedError
 
@@ -195,10 +232,14 @@ class ControllerNode(ManagedNode):
             level, msg = DiagnosticStatus.ERROR, "gains violate the passivity condition"
         elif v is not None and v.unsafe:
             level, msg = DiagnosticStatus.WARN, "gains violate the passivity condition (allowed)"
+        elif self.warning():
+            level, msg = DiagnosticStatus.WARN, self.warning()
         vals = {**self.diagnostic_values(), "lifecycle": lifecycle_state(self), "enabled": self.enabled,
                 "loop_rate_hz": self.rate.read(),
                 **self.compute_time.percentiles_named("compute"),
                 "passivity_margin": v.margin if v is not None and math.isfinite(v.margin) else float("nan"),
+                "sampled_decay_rate": v.sampled_decay_rate if v is not None else float("nan"),
+                "guard_delay_cycles": self.guard_spec.delay_cycles if self.guard_spec is not None else -1,
                 "passivity": v.reason if v is not None else "", "combined_condition_violated": self.combined_violation,
                 **self.counts}
         return status(self, level, msg, vals)

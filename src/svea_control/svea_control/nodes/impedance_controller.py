@@ -84,7 +84,7 @@ class ImpedanceControllerNode(ControllerNode):
         self.peer = PeerGains(self, peer_fqn, TORQUE_PARAM_KEYS, torque_to_params(ctl.torque), self._on_peer_change)
         self.torque_gains = ctl.torque
         self.verdict = check_gains(self.actuator, self.impedance_law.gains, self.torque_gains,
-                                   v["allow_unsafe_gains"])
+                                   v["allow_unsafe_gains"], sampled=self.guard_spec)
         if not self.verdict.accepted:
             raise ConfigError("impedance", self.verdict.reason)
         self._last_stamp = -1
@@ -126,7 +126,8 @@ class ImpedanceControllerNode(ControllerNode):
                                          f"got {list(v['q_d'])}")
         except ConfigError as exc:
             return reject(f"rejected: {exc}".replace("impedance.K_p", "stiffness").replace("impedance.K_d", "damping"))
-        verdict = check_gains(self.actuator, gains, self.torque_gains, bool(v["allow_unsafe_gains"]))
+        verdict = check_gains(self.actuator, gains, self.torque_gains, bool(v["allow_unsafe_gains"]),
+                              sampled=self.guard_spec)
         if not verdict.accepted:
             return reject(verdict.reason)
         if verdict.unsafe:
@@ -146,7 +147,8 @@ class ImpedanceControllerNode(ControllerNode):
             return
         self.torque_gains = tg
         self.set_combined_verdict(check_gains(self.actuator, self.requested_gains, tg,
-                                              bool(self.get_parameter("allow_unsafe_gains").value)))
+                                              bool(self.get_parameter("allow_unsafe_gains").value),
+                                              sampled=self.guard_spec))
 
     # -- cycle -----------------------------------------------------------------------------------
     def _on_q_d(self, msg: JointState) -> None:

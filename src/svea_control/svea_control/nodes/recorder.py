@@ -56,6 +56,7 @@ STACK_TOPICS: dict[str, tuple[str, Any, QoSProfile]] = {
     topics.MOTOR_TORQUE_CMD: ("sensor_msgs/msg/JointState", JointState, qos.RECORD),
     topics.Q_D: ("sensor_msgs/msg/JointState", JointState, qos.SETPOINT),
     topics.TAU_EXT: ("sensor_msgs/msg/JointState", JointState, qos.SETPOINT),
+    topics.PASSIVITY_OBSERVER: ("sensor_msgs/msg/JointState", JointState, qos.RECORD),
     topics.DIAGNOSTICS: ("diagnostic_msgs/msg/DiagnosticArray", DiagnosticArray, qos.DIAGNOSTICS),
     "/parameter_events": ("rcl_interfaces/msg/ParameterEvent", ParameterEvent, PARAMETER_EVENTS_QOS),
     topics.CLOCK: ("rosgraph_msgs/msg/Clock", Clock, QoSProfile(depth=1000)),

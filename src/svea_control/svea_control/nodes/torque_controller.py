@@ -28,6 +28,7 @@ from svea_msgs_py.convert import DesiredTorque, JointStateWriter, LinkState, Mes
 from ..core import ConfigError, ImpedanceGains, make_gravity, make_torque_controller
 from ..core.config import torque_from_params, torque_to_params
 from ..core.guard import check_gains
+from ..core.observer import REACTIONS, ObserverParams, PassivityObserver
 from ..core.params import SignalChainParams
 from ..runtime import ExternalTauD, SignalFrontEnd, TorqueStage, Tuning
 from ..timing import LatencyWindow
@@ -36,7 +37,8 @@ from .controller_base import ControllerNode
 from .gains_sync import IMPEDANCE_PARAM_KEYS, PeerGains
 
 FILTER_KEYS = ("fc_qdot", "fc_qddot", "fc_thetadot", "fc_tau_j_dot")
-TUNABLE = set(("sigma", "L_d", "L_p", "L_i", "P_w", "I_w", "load_comp", "allow_unsafe_gains") + FILTER_KEYS)
+TUNABLE = set(("sigma", "L_d", "L_p", "L_i", "P_w", "I_w", "load_comp", "allow_unsafe_gains", "passivity_reaction")
+              + FILTER_KEYS)
 
 
 def _fc(v: float) -> float | None:
@@ -83,6 +85,16 @@ class TorqueControllerNode(ControllerNode):
         declare(self, "tau_d_limit", float(10.0 * np.max(self.actuator.tau_m_max)) if np.all(
             np.isfinite(self.actuator.tau_m_max)) else 1e6, "refuse tau_d messages beyond this magnitude [Nm]",
             lo=0.0, read_only=True)
+        declare(self, "passivity_reaction", "warn", "what the passivity observer does when the actuator creates "
+                "more energy than passivity_tolerance: " + ", ".join(REACTIONS) + " (warn: an event on /diagnostics; "
+                "damp: dissipate the excess with a damping up to passivity_damp_max; stop: safe torque off)")
+        declare(self, "passivity_tolerance", 0.02, "energy [J] the actuator may release beyond what the impedance "
+                "stores before the observer reacts (its own storage: motor, controller states)", lo=0.0, hi=1e6,
+                read_only=True)
+        declare(self, "passivity_damp_max", 20.0, "largest damping [Nm s/rad] the damp reaction adds", lo=0.0,
+                hi=1e6, read_only=True)
+        declare(self, "observer_publish_every", 10, "publish passivity_observer every this many cycles", lo=1,
+                hi=100000, integer=True, read_only=True)
         self.declare_common(topics.IMPEDANCE_CONTROLLER, "impedance",
                             "topic: run when state and tau_d messages are in; direct: called in-process by the "
                             "plant/hardware node it is composed with; split: called in-process, tau_d by topic")
@@ -90,8 +102,10 @@ class TorqueControllerNode(ControllerNode):
         vals = self._values()
         self.gains = torque_from_params(vals, self.actuator)
         self.signal = signal_from_params(vals)
-        self.stage = TorqueStage(make_torque_controller(self.actuator, self.gains, make_gravity(self.system.gravity)),
-                                 self.signal.dt, enabled=False)   # until activated
+        gravity = make_gravity(self.system.gravity)
+        self.observer = PassivityObserver(n, self.signal.dt, self._observer_params(vals), gravity)
+        self.stage = TorqueStage(make_torque_controller(self.actuator, self.gains, gravity),
+                                 self.signal.dt, enabled=False, observer=self.observer)   # until activated
         self.front = SignalFrontEnd(self.signal, n, self.stage.ctrl.signals)
         self.ctrl = self.stage.ctrl
         self.needs_motor = self.gains.law in ("svea_tc_vs", "sea_tc_vs")
@@ -102,10 +116,12 @@ class TorqueControllerNode(ControllerNode):
 
         peer_fqn = topics.fqn(vals["peer"], self.get_namespace())
         self.impedance = ctl.impedance
+        self.stage.K_p = self.impedance.K_p
         self.peer = PeerGains(self, peer_fqn, IMPEDANCE_PARAM_KEYS,
                               {"stiffness": ctl.impedance.K_p.tolist(), "damping": ctl.impedance.K_d.tolist()},
                               self._on_peer_change)
-        self.verdict = check_gains(self.actuator, self.impedance, self.gains, vals["allow_unsafe_gains"])
+        self.verdict = check_gains(self.actuator, self.impedance, self.gains, vals["allow_unsafe_gains"],
+                                   sampled=self.guard_spec)
         if not self.verdict.accepted:
             raise ConfigError("torque", self.verdict.reason)
 
@@ -116,7 +132,7 @@ class TorqueControllerNode(ControllerNode):
         self._answered = -1
         self._last_cmd: JointState | None = None
         self.counts.update({"commands": 0, "rejected_motor": 0, "rejected_tau_d": 0, "tau_d_too_old": 0,
-                            "skipped_states": 0, "nonfinite_output": 0})
+                            "skipped_states": 0, "nonfinite_output": 0, "passivity_stops": 0})
         self.stage.counts = self.counts   # the stage counts non-finite outputs into the node's counters
         self.tau_d_max_age = int(vals["tau_d_max_age"])
         self.tau_d_limit = float(vals["tau_d_limit"])
@@ -125,6 +141,9 @@ class TorqueControllerNode(ControllerNode):
         q = qos.control(bool(vals["qos_reliable"]))
         qp = qos.control_pub(bool(vals["qos_reliable"]))
         self.pub_cmd = self.create_publisher(JointState, topics.MOTOR_TORQUE_CMD, qp)
+        self.pub_obs = self.create_publisher(JointState, topics.PASSIVITY_OBSERVER, qp)
+        self._obs_writer = JointStateWriter(self.names)
+        self._obs_every = int(vals["observer_publish_every"])
         self.tau_d_ext = ExternalTauD(n, self.signal.rate_hz, self.tau_d_max_age)   # split: the cycle reads it
         if vals["trigger"] not in ("topic", "direct", "split"):
             raise ConfigError("trigger", f"expected topic, direct or split, got {vals['trigger']!r}")
@@ -141,10 +160,16 @@ class TorqueControllerNode(ControllerNode):
     def _values(self, override: Sequence[Parameter] = ()) -> dict[str, Any]:
         names = ("law", "sigma", "L_d", "L_p", "L_i", "P_w", "I_w", "load_comp", "gravity_ff", "rate_hz",
                  "encoder_resolution", "tau_j_resolution", "allow_unsafe_gains", "tau_d_max_age", "peer",
-                 "joint_names", "qos_reliable", "tau_d_limit", "trigger") + FILTER_KEYS
+                 "joint_names", "qos_reliable", "tau_d_limit", "trigger", "passivity_reaction", "passivity_tolerance",
+                 "passivity_damp_max", "observer_publish_every") + FILTER_KEYS
         v = {k: self.get_parameter(k).value for k in names}
         v.update({p.name: p.value for p in override})
         return v
+
+    @staticmethod
+    def _observer_params(v: dict[str, Any]) -> ObserverParams:
+        return ObserverParams(reaction=str(v["passivity_reaction"]), tol_abs=float(v["passivity_tolerance"]),
+                              damp_max=float(v["passivity_damp_max"]))
 
     def _on_set_parameters(self, params: Sequence[Parameter]):
         names = {p.name for p in params}
@@ -152,11 +177,19 @@ class TorqueControllerNode(ControllerNode):
             return accept()
         v = self._values(params)
         try:
+            obs_params = self._observer_params(v)
+        except ConfigError as exc:
+            return reject(f"rejected: {exc}")
+        if names <= {"passivity_reaction"}:
+            self.observer.params = obs_params     # read by the cycle at its next sample
+            return accept()
+        try:
             gains = torque_from_params(v, self.actuator)
             signal = signal_from_params(v)
         except ConfigError as exc:
             return reject(f"rejected: {exc}")
-        verdict = check_gains(self.actuator, self.peer_impedance(), gains, bool(v["allow_unsafe_gains"]))
+        verdict = check_gains(self.actuator, self.peer_impedance(), gains, bool(v["allow_unsafe_gains"]),
+                              sampled=self.guard_spec)
         if not verdict.accepted:
             return reject(verdict.reason)
         if verdict.unsafe:
@@ -164,6 +197,7 @@ class TorqueControllerNode(ControllerNode):
         # handed to the cycle under a lock; applied at its next boundary (bumpless)
         self.stage.tuning.offer(Tuning(gains, signal))
         self.gains, self.verdict = gains, verdict
+        self.observer.params = obs_params
         return accept()
 
     def peer_impedance(self) -> ImpedanceGains:
@@ -177,8 +211,10 @@ class TorqueControllerNode(ControllerNode):
             self.get_logger().error(f"peer gains unusable: {exc}")
             return
         self.impedance = imp
+        self.stage.K_p = imp.K_p
         self.set_combined_verdict(check_gains(self.actuator, imp, self.gains,
-                                              bool(self.get_parameter("allow_unsafe_gains").value)))
+                                              bool(self.get_parameter("allow_unsafe_gains").value),
+                                              sampled=self.guard_spec))
 
     # -- cycle ---------------------------------------------------------------------------------
     def _on_state(self, msg: JointState) -> None:
@@ -240,7 +276,7 @@ class TorqueControllerNode(ControllerNode):
             self.signal = s
         theta = motor.theta if motor is not None else self._zero
         est = self.front.update(st.q, theta, st.tau_j)
-        tau_m = self.stage.update(est, td.tau_d, td.tau_d_dot)
+        tau_m = self.stage.update(est, td.tau_d, td.tau_d_dot, td.q_d)
         return self.publish_command(st.stamp_ns, tau_m, t0)
 
     def publish_command(self, stamp_ns: int, tau_m: np.ndarray, t0_ns: int, compute_ns: int | None = None
@@ -253,6 +289,9 @@ class TorqueControllerNode(ControllerNode):
         self._last_cmd = self._writer.fill(stamp_ns, effort=tau_m)
         self.pub_cmd.publish(self._last_cmd)
         self.counts["commands"] += 1
+        if self.counts["commands"] % self._obs_every == 0:
+            o = self.observer
+            self.pub_obs.publish(self._obs_writer.fill(stamp_ns, position=o.G, velocity=o.excess, effort=o.alpha))
         self.rate.tick()
         self.compute_time.add(((time.perf_counter_ns() - t0_ns) if compute_ns is None else compute_ns) * 1e-9)
         return TorqueCommand(stamp_ns, tau_m)
@@ -274,13 +313,25 @@ class TorqueControllerNode(ControllerNode):
 
     def diagnostic_values(self) -> dict[str, Any]:
         g = self.stage.gains   # in force in the cycle (a change waits for its next boundary)
-        out = {"law": g.law, "applied_L_p": g.L_p.tolist(), "applied_L_i": g.L_i.tolist()}
+        o = self.observer
+        out = {"law": g.law, "applied_L_p": g.L_p.tolist(), "applied_L_i": g.L_i.tolist(),
+               "energy_generated_J": o.energy_generated_J, "passivity_events": o.events,
+               "passivity_excess_J": float(o.excess.sum()), "passivity_reaction": o.params.reaction,
+               "passivity_stops": self.counts["passivity_stops"]}
         if self.get_parameter("trigger").value == "split":
             out.update(self.tau_d_ext.counts, tau_d_age_p99=self.tau_d_ext.age_p99())
         return out
 
 
+    def warning(self) -> str:
+        o = self.observer
+        if o.events:
+            return (f"passivity observer: {o.events} event(s), up to {o.energy_generated_J:.3g} J generated "
+                    f"(reaction {o.params.reaction})")
+        return ""
+
     def close(self) -> None:
+        self.counts.update(energy_generated_J=self.observer.energy_generated_J, passivity_events=self.observer.events)
         if self.get_parameter("trigger").value == "split":
             self.counts.update(self.tau_d_ext.counts, tau_d_age_p99=self.tau_d_ext.age_p99())
         super().close()

@@ -18,6 +18,7 @@ from typing import Generic, TypeVar
 import numpy as np
 
 from ..core.impedance import ImpedanceController
+from ..core.observer import PassivityObserver
 from ..core.params import ImpedanceGains, SignalChainParams, TorqueGains
 from ..core.signals import JointEstimate
 from ..core.torque import TorqueController, TorqueLoopInput
@@ -68,15 +69,20 @@ class TorqueStage:
     absorbs the output step (:meth:`TorqueController.set_gains` with this cycle's input).
     """
 
-    def __init__(self, ctrl: TorqueController, dt: float, enabled: bool = True) -> None:
+    def __init__(self, ctrl: TorqueController, dt: float, enabled: bool = True,
+                 observer: PassivityObserver | None = None) -> None:
         self.ctrl = ctrl
         self.dt = dt
         self.enabled = enabled
         self.tuning: Handover[Tuning[TorqueGains]] = Handover()
         self.requests = _Requests()
-        self.counts = {"nonfinite_output": 0}
+        self.counts = {"nonfinite_output": 0, "passivity_stops": 0}
         self._gains: TorqueGains | None = None
         self._zero = np.zeros(ctrl.actuator.n)
+        #: the online passivity observer (core/observer.py), fed when ``update`` gets q_d;
+        #: ``K_p`` is the impedance stiffness it assumes when ``update`` is not given one
+        self.observer = observer
+        self.K_p = np.zeros(ctrl.actuator.n)
 
     @property
     def gains(self) -> TorqueGains:
@@ -89,6 +95,8 @@ class TorqueStage:
         if enable is not None:
             if enable and not self.enabled:
                 self.ctrl.reset()
+                if self.observer is not None:
+                    self.observer.restart()
             self.enabled = enable
         if reset:
             self.ctrl.reset()
@@ -99,8 +107,24 @@ class TorqueStage:
             self._gains = t.gains
         return t.signal
 
-    def update(self, est: JointEstimate, tau_d: np.ndarray, tau_d_dot: np.ndarray) -> np.ndarray:
-        """tau_m for this cycle; advances the law's states by one period."""
+    def update(self, est: JointEstimate, tau_d: np.ndarray, tau_d_dot: np.ndarray, q_d: np.ndarray | None = None,
+               K_p: np.ndarray | None = None) -> np.ndarray:
+        """tau_m for this cycle; advances the law's states by one period.
+
+        With ``q_d`` (and the impedance's ``K_p``, else :attr:`K_p`) the passivity
+        observer takes this sample first; its reaction adds damping to tau_d (``damp``)
+        or disables the law (``stop``, latched until enabled again)."""
+        obs = self.observer
+        if obs is not None and q_d is not None:
+            obs.observe(est.q, est.qdot, est.tau_j, q_d, self.K_p if K_p is None else K_p)
+            if obs.stop_requested:
+                obs.stop_requested = False
+                if self.enabled:
+                    self.enabled = False
+                    self.counts["passivity_stops"] += 1
+            elif obs.params.reaction == "damp" and self.enabled:
+                d, d_dot = obs.damping(est.qdot, est.qddot)
+                tau_d, tau_d_dot = tau_d + d, tau_d_dot + d_dot
         inp = TorqueLoopInput(est, tau_d, tau_d_dot)
         if self._gains is not None:
             self.ctrl.set_gains(self._gains, inp)

@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from svea_control.core.observer import ObserverParams, PassivityObserver
+
 from ..simulator import SimResult
 from .run import RunData
 
@@ -80,19 +82,19 @@ def step_response(t: np.ndarray, q: np.ndarray, t0: float, t1: float, q_from: fl
 @dataclass
 class EnergyCheck:
     """Energy balance of the torque-controlled actuator at the link, over each
-    stretch of constant q_d (the impedance law (6) is passive for constant q_d).
+    stretch of constant q_d: the torque node's online passivity observer
+    (:class:`svea_control.core.observer.PassivityObserver`) run over the recorded rows.
 
     The actuator drives the link with tau_j; the desired impedance (6) stores
     S_vs = 1/2 K_p (q - q_d)^2 and dissipates through K_d.  With
-    G(t) = int qdot tau_j dt + S_vs(t), the work the actuator did on the link
-    beyond what its virtual spring released, ``generated`` is the largest rise
-    G(t2) - G(t1), t1 <= t2, within a stretch: energy the actuator created over
-    some interval.  The ideal impedance has dG/dt = -K_d qdot^2 <= 0; a passive
-    inner loop can release at most its small internal storage (motor, joint
-    spring, controller states); an energy-generating loop keeps adding.
-    ``passive`` = generated <= ``tolerance``.  (Main scenario, offline: SvEA TC-DF
-    0.004 J; SvEA with sigma = 3, below (39): 0.95 J; SEA TC-DF K_d = 20: 0.21 J,
-    K_d = 5: 0.11 J -- the SEA law is never passive, Sec. IV.)
+    G(t) = int tau_j dq + S_vs(t), the work the actuator did on the link beyond what
+    its virtual spring released, ``generated`` is the largest rise G(t2) - G(t1),
+    t1 <= t2, within a stretch (summed over joints): energy the actuator created over
+    some interval.  The ideal impedance has dG/dt = -K_d qdot^2 <= 0; a passive inner
+    loop can release at most its small internal storage (motor, controller states); an
+    energy-generating loop keeps adding.  ``passive`` = generated <= ``tolerance``.
+    (Main scenario, offline: SvEA TC-DF 0.004 J; SvEA with sigma = 3, below (39):
+    0.95 J; the SEA TC-DF law is never passive, Sec. IV.)
     """
 
     generated_J: float
@@ -124,24 +126,29 @@ def largest_rise(y: np.ndarray) -> tuple[float, int]:
 
 def energy_check(run: RunData, K_p: np.ndarray, tol_abs: float = 0.02, tol_rel: float = 0.005) -> EnergyCheck:
     """The balance above; tolerance = tol_abs + tol_rel * (largest S_vs at a stretch start)."""
+    K_p = np.broadcast_to(np.asarray(K_p, dtype=float), (run.q.shape[1],)).copy()
     S = virtual_spring_energy(run, K_p)
-    P = np.sum(run.qdot * run.tau_j, axis=1)
-    ok = np.isfinite(S) & np.isfinite(P)
+    ok = np.isfinite(S) & np.all(np.isfinite(run.tau_j), axis=1) & np.all(np.isfinite(run.qdot), axis=1)
     starts = q_d_steps(run) + [run.t.size]
     curve = np.full(run.t.size, np.nan)
     segs, s_ref = [], 0.0
+    dt = float(np.median(np.diff(run.t))) if run.t.size > 1 else 1.0
     for a, b in zip(starts[:-1], starts[1:]):
         idx = np.arange(a, b)
         idx = idx[ok[idx]]
         if idx.size < 2:
             continue
-        tt = run.t[idx]
-        gen = _cumtrapz(P[idx], tt) + S[idx] - S[idx[0]]
-        curve[idx] = gen
+        obs = PassivityObserver(run.q.shape[1], dt, ObserverParams(tol_abs=tol_abs, tol_rel=tol_rel))
+        best, at = 0.0, int(idx[0])
+        for i in idx:
+            obs.observe(run.q[i], run.qdot[i], run.tau_j[i], run.q_d[i], K_p)
+            curve[i] = float(obs.G.sum() - S[idx[0]])
+            ex = float(obs.excess.sum())
+            if ex > best:
+                best, at = ex, int(i)
         s_ref = max(s_ref, float(S[idx[0]]))
-        rise, j = largest_rise(gen)
-        segs.append({"t_start": float(tt[0]), "t_end": float(tt[-1]), "S_vs_start_J": float(S[idx[0]]),
-                     "generated_J": rise, "at_t": float(tt[j]), "final_J": float(gen[-1])})
+        segs.append({"t_start": float(run.t[idx[0]]), "t_end": float(run.t[idx[-1]]), "S_vs_start_J": float(S[idx[0]]),
+                     "generated_J": best, "at_t": float(run.t[at]), "final_J": float(curve[idx[-1]])})
     generated = max((s["generated_J"] for s in segs), default=math.nan)
     tol = tol_abs + tol_rel * s_ref
     Pe = np.sum(run.tau_ext * run.qdot, axis=1)
