@@ -174,6 +174,54 @@ def cmd_demo(a: argparse.Namespace) -> dict:
     return results
 
 
+TABLE3_RUNS = (
+    ("sea_high", "table2_sea", "table3_sea_high", "Fig. 14a: SEA TC-DF, Table III high gain set"),
+    ("sea_low", "table2_sea", "table3_sea_low", "Fig. 14b: SEA TC-DF, Table III low gain set"),
+    ("svea", "table2_svea", "table3_svea", "Fig. 15: SvEA TC-DF, Table III gain set"),
+)
+
+
+def cmd_table3(a: argparse.Namespace) -> dict:
+    """The Table III gain sets of the experiments (Sec. V-C) on the main scenario: the
+    response, the passivity observer's energy, and the continuous and sampled verdicts."""
+    from svea_control.core.guard import SampledGuard, check_gains
+    from svea_control.core.observer import ObserverParams
+    from svea_control.core.sampled import Link
+
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    results: dict[str, dict] = {}
+    for name, system, controller, caption in TABLE3_RUNS:
+        setup = with_overrides(load_setup(system, controller, a.scenario), duration=a.duration)
+        sim = setup.simulation(observer=ObserverParams())
+        t0 = time.perf_counter()
+        r = sim.run(setup.scenario, progress=ProgressBar(name))
+        s = collision_summary(setup, r, time.perf_counter() - t0)
+        c, pl = setup.controller, setup.system.plant
+        link = Link(M=float(pl.get("M", 1.0)), D_l=float(pl.get("D_l", 0.0)), D_m=float(pl.get("motor_viscous", 0.0)))
+        v = check_gains(setup.system.actuator, c.impedance, c.torque,
+                        sampled=SampledGuard(c.signal.rate_hz, c.signal.delay_samples, link))
+        s.update(energy_generated_J=sim.observer.energy_generated_J, passivity_events=sim.observer.events,
+                 guard_accepts=v.accepted, sampled_decay_rate=v.sampled_decay_rate, guard=v.reason)
+        plots.plot_scenario(r, out / f"{name}.png", f"{caption}\n{_title(s)}")
+        s["plot"] = str(out / f"{name}.png")
+        results[name] = s
+    write_json(results, str(out / "summary.json"))
+    lines = ["# Table III gain sets on the main scenario (offline simulator)", "",
+             "| run | law | sigma | K_d | (25)-(27)/(39) | sampled guard (3 kHz) | stable after collision | "
+             "energy generated [J] | bounce heights [mrad] |", "|---|---|---|---|---|---|---|---|---|"]
+    for name, s in results.items():
+        peaks = ", ".join(f"{1e3 * p:.1f}" for p in s["bounce_peaks"][:5])
+        lines.append(f"| {name} | {s['law']} | {s['sigma']:g} | {s['K_d']:g} | "
+                     f"{'holds' if s['passivity']['sufficient_condition'] else 'violated'} | "
+                     f"{'accepts' if s['guard_accepts'] else 'refuses'} | "
+                     f"{'yes' if s['stable_after_collision'] else 'NO'} | {s['energy_generated_J']:.4f} | {peaks} |")
+    (out / "summary.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    print(f"\nplots and summary.json in {out}/")
+    return results
+
+
 def _say(a: argparse.Namespace, text: str) -> None:
     if getattr(a, "json", None) != "-":
         print(text)
@@ -211,6 +259,11 @@ def build_parser() -> argparse.ArgumentParser:
     de = sub.add_parser("demo", help="the main scenario for SvEA K_d=20, SEA K_d=20 and K_d=5, plots + summary")
     de.add_argument("--out", default="runs/demo")
 
+    t3 = sub.add_parser("table3", help="Sec. V-C: the Table III gain sets on the main scenario, plots + summary")
+    t3.add_argument("--out", default="runs/table3", help="directory for the plots and summary (default runs/table3)")
+    t3.add_argument("--scenario", default="main", help="scenario YAML (path or name under config/scenarios)")
+    t3.add_argument("--duration", type=_positive, default=None, help="override the scenario duration [s]")
+
     for sp in (co, ru, de):
         sp.add_argument("--system", default=None if sp is not ru else "table2_svea",
                         help="system YAML (path or name under config/systems)")
@@ -224,7 +277,8 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-COMMANDS = {"sweep": cmd_sweep, "fig9": cmd_fig9, "collision": cmd_collision, "run": cmd_run, "demo": cmd_demo}
+COMMANDS = {"sweep": cmd_sweep, "fig9": cmd_fig9, "collision": cmd_collision, "run": cmd_run, "demo": cmd_demo,
+            "table3": cmd_table3}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -17,6 +17,8 @@ from svea_control.core.tuning import gains_from_sigma
 from .metrics import collision_verdict
 from .plant import PlantParams
 from .scenario import Scenario, load_scenario
+from svea_control.core.observer import ObserverParams
+
 from .simulator import ProgressFn, SimResult, Simulation
 
 COLLISION_CONTROLLER = {"svea": "sim_svea_tc_df.yaml", "sea": "sim_sea_tc_df_kd20.yaml"}
@@ -31,11 +33,12 @@ class Setup:
     scenario: Scenario
     names: dict[str, str]
 
-    def simulation(self) -> Simulation:
+    def simulation(self, observer: ObserverParams | None = None) -> Simulation:
+        """The closed loop; with ``observer``, the torque node's passivity observer in it."""
         grav = make_gravity(self.system.gravity)
         plant = PlantParams.from_dict(self.system.plant, self.system.n)
         c = self.controller
-        return Simulation(self.system.actuator, plant, c.impedance, c.torque, c.signal, grav)
+        return Simulation(self.system.actuator, plant, c.impedance, c.torque, c.signal, grav, observer=observer)
 
 
 def load_setup(system: str | Path, controller: str | Path, scenario: str | Path) -> Setup:
