@@ -89,6 +89,7 @@ bench: bootstrap
 	$(VPY) bench/cycle_cost.py
 	$(VPY) bench/loop_latency.py
 	$(VPY) bench/recorder_throughput.py
+	$(VPY) bench/map_speed.py
 	$(VPY) bench/report.py
 
 # The main scenario repeated at 3 kHz (composed, recorded) for SOAK_MINUTES; asserts no

@@ -23,7 +23,7 @@ def load(name: str) -> dict | None:
 def header(d: dict) -> str:
     m = d.get("machine", {})
     return (f"Command: `{d.get('command', '?')}`; {d.get('date', 'date not recorded')}; "
-            f"{m.get('platform', '?')}, {m.get('cpus', '?')} CPUs, Python {m.get('python', '?')}.")
+            f"{m.get('platform', '?')}, {m.get('cpus', m.get('cpu_count', '?'))} CPUs, Python {m.get('python', '?')}.")
 
 
 def _row(rows: list[dict], **match) -> dict | None:
@@ -110,11 +110,13 @@ def main() -> int:
                 f"numpy op on 1-element arrays (floor): {cc['numpy_op_us']:.2f} us; the four publishes of the "
                 f"composed cycle: {cc['publishes_4_us']:.1f} us; the plant's read + write "
                 f"({cc['substeps']} RK4 sub-steps): {cc['plant_read_write_us']:.1f} us.", "",
-                "| controller | chain [us] | two per-node chains [us] | ratio | chain + publishes [us] |",
-                "|---|---|---|---|---|"]
+                "| controller | chain [us] | two per-node chains [us] | ratio | chain + publishes [us] | "
+                "passivity observer adds [us] |",
+                "|---|---|---|---|---|---|"]
         for r in cc["chains"]:
+            obs = f"{r['observer_us']:.1f} ({r['observer_numpy_ops']:.0f} numpy ops)" if "observer_us" in r else "-"
             out.append(f"| {r['controller']} | {r['chain_us']:.1f} | {r['two_chains_us']:.1f} | "
-                       f"{r['ratio_to_two_chains']:.2f} | {r['chain_us'] + cc['publishes_4_us']:.1f} |")
+                       f"{r['ratio_to_two_chains']:.2f} | {r['chain_us'] + cc['publishes_4_us']:.1f} | {obs} |")
         out.append("")
     sk = load("soak.json")
     if sk:
@@ -127,6 +129,15 @@ def main() -> int:
                 f"RSS growth {rss}; joint_states recorded {sk['joint_states_recorded']} of "
                 f"{sk['joint_cycles']} cycles; shared memory left: {len(sk['shm_left'])}.", "",
                 "Checks: " + ", ".join(f"{k} {'ok' if v else 'FAILED'}" for k, v in sk["checks"].items()) + ".", ""]
+    ms = load("map_speed.json")
+    if ms:
+        b = ms["baseline"]
+        out += ["## Stability map (`bench/map_speed.py`, `svea-sim map`)", "", header(ms), "",
+                f"{ms['cells']} cells of {ms['duration_s']:g} s each: the map in {ms['map_s']:.1f} s; the per-cell "
+                f"baseline ({b['method']}, rtol {b['rtol']:g}, atol {b['atol']:g}, decayed below "
+                f"{b['floor']:g} of the peak counts as decayed) timed on {b['cells_timed']} cells "
+                f"({b['seconds_timed']:.1f} s) and extrapolated to {b['extrapolated_s']:.0f} s: ratio "
+                f"**{ms['ratio']:.0f}x** (goal 20x); verdicts agree on {b['verdicts_agree']} timed cells.", ""]
     for name, title in (("sweep_speed.json", "Fig. 9 sweep (`bench/sweep_speed.py`)"),
                         ("recorder.json", "Recorder throughput (`bench/recorder_throughput.py`)")):
         d = load(name)

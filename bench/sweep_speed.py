@@ -119,7 +119,7 @@ def make_cell_rhs(sim, scen):
     return rhs
 
 
-def run_cell_naive(cell, *, duration: float, method: str, rtol: float, atol: float) -> dict:
+def run_cell_naive(cell, *, duration: float, method: str, rtol: float, atol: float, floor: float = 1e-12) -> dict:
     """Build, integrate and judge one cell; the whole thing is what gets timed."""
     sim, scen = build_cells([cell])
     scen = scen.with_duration(duration)
@@ -132,7 +132,7 @@ def run_cell_naive(cell, *, duration: float, method: str, rtol: float, atol: flo
                     t_eval=t_eval, rtol=rtol, atol=atol)
     qdot = sol.y[QDOT][:, None] if sol.y.shape[1] else np.zeros((0, 1))
     t = sol.t
-    g = float(growth_rate(t, qdot)[0]) if t.size >= 2 else math.nan
+    g = float(growth_rate(t, qdot, floor=floor)[0]) if t.size >= 2 else math.nan
     return {"growth_rate": g, "stable": bool(g < 0.0), "nfev": int(sol.nfev),
             "status": int(sol.status), "message": str(sol.message), "n_samples": int(t.size)}
 

@@ -25,6 +25,7 @@ import numpy as np
 
 from svea_control.cli.argtypes import finite as _finite
 from svea_control.cli.argtypes import finite_list as _floats
+from svea_control.cli.argtypes import int_in
 from svea_control.cli.argtypes import parse_args
 from svea_control.cli.argtypes import positive as _positive
 from svea_control.core import ActuatorParams, ConfigError, ImpedanceGains, sigma_min
@@ -174,6 +175,28 @@ def cmd_demo(a: argparse.Namespace) -> dict:
     return results
 
 
+def cmd_map(a: argparse.Namespace) -> dict:
+    from .stability_map import MapSpec, sigma_48, stability_map, summary
+
+    spec = MapSpec(K_e=tuple(a.ke), sigma=tuple(np.linspace(a.sigma_min, a.sigma_max, a.sigma_cells)),
+                   K_j=tuple(np.linspace(a.kj_min, a.kj_max, a.kj_cells)), rate_hz=a.rate, delay=a.delay,
+                   duration=a.duration)
+    t0 = time.perf_counter()
+    rows = stability_map(spec)
+    wall = time.perf_counter() - t0
+    res = {"rate_hz": a.rate, "delay_cycles": a.delay, "duration_s": a.duration, "wall_time_s": wall,
+           "summary": summary(rows), "cells": rows}
+    write_json(res, a.json)
+    if a.plot:
+        plots.plot_map(rows, sigma_48, a.rate, a.delay, a.plot)
+    for ke, s in res["summary"].items():
+        _say(a, f"K_e = {ke}: {s['cells']} cells, {s['meet_48']} meet (48); of those unstable: "
+                f"{s['meet_48_unstable_continuous']} continuous, {s['meet_48_unstable_sampled']} at {a.rate:g} Hz "
+                f"{a.delay} cycle(s) late")
+    _say(a, f"{len(rows)} cells in {wall:.1f} s")
+    return res
+
+
 TABLE3_RUNS = (
     ("sea_high", "table2_sea", "table3_sea_high", "Fig. 14a: SEA TC-DF, Table III high gain set"),
     ("sea_low", "table2_sea", "table3_sea_low", "Fig. 14b: SEA TC-DF, Table III low gain set"),
@@ -259,6 +282,21 @@ def build_parser() -> argparse.ArgumentParser:
     de = sub.add_parser("demo", help="the main scenario for SvEA K_d=20, SEA K_d=20 and K_d=5, plots + summary")
     de.add_argument("--out", default="runs/demo")
 
+    mp = sub.add_parser("map", help="dense Fig. 8 map: the ideal continuous loop and the sampled loop, per K_e")
+    mp.add_argument("--rate", type=_positive, default=3000.0, help="control rate of the sampled loop [Hz]")
+    mp.add_argument("--delay", type=int_in(0, 1000), default=0, metavar="CYCLES",
+                    help="whole periods between a state and its command's application (default 0)")
+    mp.add_argument("--ke", type=_floats, default=[100.0, 10000.0], help="environment stiffnesses K_e [Nm/rad]")
+    mp.add_argument("--sigma-min", type=_positive, default=2.0)
+    mp.add_argument("--sigma-max", type=_positive, default=10.0)
+    mp.add_argument("--sigma-cells", type=int_in(2, 2000), default=80)
+    mp.add_argument("--kj-min", type=_positive, default=50.0)
+    mp.add_argument("--kj-max", type=_positive, default=600.0)
+    mp.add_argument("--kj-cells", type=int_in(2, 2000), default=50)
+    mp.add_argument("--duration", type=_positive, default=20.0, help="simulated seconds per cell (default 20)")
+    mp.add_argument("--json", metavar="PATH", default=None, help="write every cell as JSON ('-': stdout)")
+    mp.add_argument("--plot", metavar="PNG", default=None, help="write the figure")
+
     t3 = sub.add_parser("table3", help="Sec. V-C: the Table III gain sets on the main scenario, plots + summary")
     t3.add_argument("--out", default="runs/table3", help="directory for the plots and summary (default runs/table3)")
     t3.add_argument("--scenario", default="main", help="scenario YAML (path or name under config/scenarios)")
@@ -278,7 +316,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 COMMANDS = {"sweep": cmd_sweep, "fig9": cmd_fig9, "collision": cmd_collision, "run": cmd_run, "demo": cmd_demo,
-            "table3": cmd_table3}
+            "table3": cmd_table3, "map": cmd_map}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -9,6 +9,9 @@ from typing import Sequence
 import matplotlib
 
 matplotlib.use("Agg")
+import matplotlib.colors  # noqa: E402
+import matplotlib.lines  # noqa: E402
+import matplotlib.patches  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -87,4 +90,40 @@ def plot_scenario(r: SimResult, path: str | Path, title: str, joint: int = 0) ->
         a.legend(loc="upper right", fontsize=8)
         a.grid(alpha=0.3)
     fig.suptitle(title)
+    return _save(fig, path)
+
+
+def plot_map(rows: Sequence[dict], sigma_48, rate_hz: float, delay: int, path: str | Path) -> Path:
+    """The dense Fig. 8 map: per K_e panel, the cells stable in the ideal continuous loop
+    (light) and in the sampled loop (dark), and the curve of (48)."""
+    kes = sorted({r["K_e"] for r in rows})
+    fig, axes = plt.subplots(1, len(kes), figsize=(5.6 * len(kes), 4.6), squeeze=False)
+    for ax, ke in zip(axes[0], kes):
+        sel = [r for r in rows if r["K_e"] == ke]
+        sig = np.array(sorted({r["sigma"] for r in sel}))
+        kj = np.array(sorted({r["K_j"] for r in sel}))
+        code = np.zeros((kj.size, sig.size))
+        for r in sel:
+            i, j = int(np.searchsorted(kj, r["K_j"])), int(np.searchsorted(sig, r["sigma"]))
+            code[i, j] = {(False, False): 0, (True, False): 1, (True, True): 2, (False, True): 3}[
+                (r["stable_continuous"], r["stable_sampled"])]
+        cmap = matplotlib.colors.ListedColormap(["#f4c7c3", "#b7d7f0", "#4a90c8", "#9bd39b"])
+        ds, dk = (sig[1] - sig[0]) / 2 if sig.size > 1 else 0.5, (kj[1] - kj[0]) / 2 if kj.size > 1 else 5.0
+        ax.imshow(code, origin="lower", aspect="auto", cmap=cmap, vmin=-0.5, vmax=3.5,
+                  extent=(sig[0] - ds, sig[-1] + ds, kj[0] - dk, kj[-1] + dk), interpolation="nearest")
+        kk = np.linspace(kj[0], kj[-1], 200)
+        ax.plot(sigma_48(kk), kk, color="tab:orange", lw=2, label="(48) boundary")
+        ax.set_xlim(sig[0] - ds, sig[-1] + ds)
+        ax.set_xlabel(r"$\sigma$")
+        ax.set_ylabel(r"$K_j$ [Nm/rad]")
+        ax.set_title(f"$K_e$ = {ke:g} Nm/rad")
+    handles = [matplotlib.patches.Patch(color="#f4c7c3", label="unstable"),
+               matplotlib.patches.Patch(color="#b7d7f0", label="stable: continuous only"),
+               matplotlib.patches.Patch(color="#4a90c8", label=f"stable: continuous and {rate_hz:g} Hz, "
+                                                               f"{delay} cycle(s) late"),
+               matplotlib.patches.Patch(color="#9bd39b", label="stable: sampled only"),
+               matplotlib.lines.Line2D([], [], color="tab:orange", lw=2, label="(48) boundary")]
+    axes[0][-1].legend(handles=handles, loc="lower right", fontsize=8)
+    fig.suptitle("SvEA TC-DF stability map (Fig. 8 setup): ideal continuous loop (time domain) "
+                 "and the sampled loop")
     return _save(fig, path)

@@ -90,11 +90,11 @@ class LawMaps:
     D: np.ndarray
 
 
-def law_maps(actuator: ActuatorParams, impedance: ImpedanceGains, torque: TorqueGains,
-             dt: float) -> list[LawMaps]:
-    """Per joint, the discrete law as ``step`` runs it at period ``dt``."""
-    if not (math.isfinite(dt) and dt > 0.0):
-        raise ConfigError("rate_hz", f"the control period must be finite and > 0, got {dt}")
+def _raw_maps(actuator: ActuatorParams, impedance: ImpedanceGains, torque: TorqueGains
+               ) -> tuple[TorqueController, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The law's affine maps read off its ``output`` and ``derivative``, per joint:
+    (controller, A_x (n, nx, nx), B_s (n, nx, 7), C (n, nx), D (n, 7)) with
+    x' = A_x x + B_s s and tau_m = C x + D s (tau_d, tau_d' of (6) folded in, q_d = 0)."""
     ctrl: TorqueController = make_torque_controller(actuator, torque, NoGravity())
     imp = ImpedanceController(impedance, NoGravity())
     n, nx = actuator.n, ctrl.x.shape[0]
@@ -118,12 +118,72 @@ def law_maps(actuator: ActuatorParams, impedance: ImpedanceGains, torque: Torque
     for i, k in enumerate(SIGNALS):
         y, d = evaluate(x0, {k: np.ones(n)})
         D[:, i], Bs[:, :, i] = y - y0, (d - d0).T
+    return ctrl, Ax, Bs, C, D
+
+
+def law_maps(actuator: ActuatorParams, impedance: ImpedanceGains, torque: TorqueGains,
+             dt: float) -> list[LawMaps]:
+    """Per joint, the discrete law as ``step`` runs it at period ``dt``."""
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise ConfigError("rate_hz", f"the control period must be finite and > 0, got {dt}")
+    ctrl, Ax, Bs, C, D = _raw_maps(actuator, impedance, torque)
     h = ctrl.step_weights(dt)          # (nx, n)
+    nx = Ax.shape[1]
     out = []
-    for j in range(n):
+    for j in range(actuator.n):
         H = np.diag(h[:, j])
         out.append(LawMaps(np.eye(nx) + H @ Ax[j], H @ Bs[j], C[j], D[j]))
     return out
+
+
+def continuous_law_maps(actuator: ActuatorParams, impedance: ImpedanceGains, torque: TorqueGains) -> list[LawMaps]:
+    """Per joint, the law at the continuous rate: x' = F x + G s, tau_m = C x + D s
+    (``F``, ``G`` are the derivative maps here, not a one-period update)."""
+    _, Ax, Bs, C, D = _raw_maps(actuator, impedance, torque)
+    return [LawMaps(Ax[j], Bs[j], C[j], D[j]) for j in range(actuator.n)]
+
+
+def continuous_closed_loop(actuator: ActuatorParams, impedance: ImpedanceGains, torque: TorqueGains, link: Link,
+                           j: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """(A, b) of the ideal continuous loop of joint ``j`` (exact signals, the law at every
+    instant, as the simulator's ideal mode): z' = A z + b q_d with z = [q, qdot, theta,
+    thetadot; controller states], the link (M, D_l) on the spring K_e and damper D_e."""
+    law = continuous_law_maps(actuator, impedance, torque)[j]
+    B, K, Dj = _joint(actuator, j)
+    M, Dq = link.M, link.D_l + link.D_e
+    Ap = np.array([[0.0, 1.0, 0.0, 0.0],
+                   [-(K + link.K_e) / M, -(Dj + Dq) / M, K / M, Dj / M],
+                   [0.0, 0.0, 0.0, 1.0],
+                   [K / B, Dj / B, -K / B, -(Dj + link.D_m) / B]])
+    bp = np.array([0.0, 0.0, 0.0, 1.0 / B])
+    S = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], Ap[1],
+                  [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0],
+                  [-K, -Dj, K, Dj], [0.0, -K, 0.0, K]])
+    nx = law.F.shape[0]
+    A = np.zeros((4 + nx, 4 + nx))
+    A[:4, :4] = Ap + np.outer(bp, law.D @ S)
+    A[:4, 4:] = np.outer(bp, law.C)
+    A[4:, :4] = law.G @ S
+    A[4:, 4:] = law.F
+    # q_d enters (6) as K_p q_d in tau_d: the law's response to q_d is minus that to q
+    # through the tau_d path alone, i.e. its response to tau_d per unit times K_p
+    y_td, d_td = _tau_d_response(actuator, impedance, torque, j)
+    Kp = float(impedance.K_p[j])
+    b = np.concatenate([bp * y_td * Kp, d_td * Kp])
+    return A, b
+
+
+def _tau_d_response(actuator: ActuatorParams, impedance: ImpedanceGains, torque: TorqueGains,
+                    j: int) -> tuple[float, np.ndarray]:
+    """d tau_m / d tau_d and d x' / d tau_d of joint ``j`` (at zero state and signals)."""
+    ctrl: TorqueController = make_torque_controller(actuator, torque, NoGravity())
+    zero = np.zeros(actuator.n)
+    est = JointEstimate(*(zero for _ in SIGNALS))
+    base = TorqueLoopInput(est, zero, zero)
+    one = TorqueLoopInput(est, np.ones(actuator.n), zero)
+    y = ctrl.output(ctrl.x, one) - ctrl.output(ctrl.x, base)
+    d = ctrl.derivative(ctrl.x, one) - ctrl.derivative(ctrl.x, base)
+    return float(y[j]), d[:, j]
 
 
 def _joint(actuator: ActuatorParams, j: int) -> tuple[float, float, float]:

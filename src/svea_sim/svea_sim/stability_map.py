@@ -1,0 +1,120 @@
+"""A dense Fig. 8 stability map: the (sigma, K_j) plane for each K_e, judged two ways.
+
+* **ideal continuous loop, time domain, as the sweep judges it**: each cell's step
+  response (q_d = 0.1 from rest, the setup of Sec. V-A) is the exact solution of the
+  linear closed loop z' = A z + b q_d (:func:`svea_control.core.sampled.continuous_closed_loop`,
+  read off the law's own code), sampled every 1 ms by its matrix exponential, all cells
+  at once; the verdict is :func:`~svea_sim.metrics.growth_rate` of |qdot| < 0, exactly as
+  :func:`svea_sim.sweep.run_cells` judges its RK4 runs.
+* **sampled loop** at ``rate_hz`` with ``delay`` cycles (core/sampled.py): spectral
+  radius of the one-period map < 1.
+
+Both are drawn against the curve of (48) (sigma^2 - sigma > 5 + 0.1 K_j for the example).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import scipy.linalg
+
+from svea_control.core import ActuatorParams, ConfigError, ImpedanceGains, gains_from_sigma, sufficient_condition
+from svea_control.core.sampled import Link, closed_loop, continuous_closed_loop
+
+from .metrics import GROWTH_WINDOW_S, growth_rate
+from .sweep import MIN_WINDOWS, Example
+
+LOG_DT = 1e-3       # [s] the sweep's log step, on which growth_rate fits
+
+
+@dataclass(frozen=True)
+class MapSpec:
+    K_e: tuple[float, ...] = (100.0, 10000.0)
+    sigma: tuple[float, ...] = tuple(np.linspace(2.0, 10.0, 80))
+    K_j: tuple[float, ...] = tuple(np.linspace(50.0, 600.0, 50))
+    rate_hz: float = 3000.0
+    delay: int = 0
+    duration: float = 20.0
+
+    def __post_init__(self) -> None:
+        if not self.duration >= MIN_WINDOWS * GROWTH_WINDOW_S:
+            raise ConfigError("duration", f"{self.duration:g} s is too short for a growth rate: give at least "
+                                          f"{MIN_WINDOWS * GROWTH_WINDOW_S:g} s")
+        for name in ("K_e", "sigma", "K_j"):
+            v = np.asarray(getattr(self, name), dtype=float)
+            if v.size == 0 or not np.all(np.isfinite(v)):
+                raise ConfigError(name, f"expected finite values, got {list(v)}")
+        if np.any(np.asarray(self.K_e) < 0) or np.any(np.asarray(self.sigma) <= 0) or np.any(np.asarray(self.K_j) <= 0):
+            raise ConfigError("grid", "K_e must be >= 0, sigma and K_j > 0")
+
+
+def _cell_loop(ex: Example, K_e: float, K_j: float, sigma: float):
+    act = ActuatorParams.create(B=ex.B, K_j=K_j, D_j=ex.D_j)
+    imp = ImpedanceGains.create(ex.K_p, ex.K_d)
+    tg = gains_from_sigma(ex.law, act, sigma)
+    return act, imp, tg
+
+
+def continuous_responses(cells: Sequence[tuple[float, float, float]], duration: float,
+                         ex: Example = Example()) -> tuple[np.ndarray, np.ndarray]:
+    """|qdot| of every cell's step response on the 1 ms grid: (t (T,), qdot (T, N))."""
+    mats = []
+    for K_e, K_j, sigma in cells:
+        act, imp, tg = _cell_loop(ex, K_e, K_j, sigma)
+        A, b = continuous_closed_loop(act, imp, tg, Link(M=ex.M, D_l=ex.D_l, K_e=K_e))
+        n = A.shape[0]
+        Aa = np.zeros((n + 1, n + 1))        # the constant q_d as a state
+        Aa[:n, :n], Aa[:n, n] = A, b * ex.q_d
+        mats.append(scipy.linalg.expm(Aa * LOG_DT))
+    Phi = np.stack(mats)                      # (N, n+1, n+1)
+    steps = int(round(duration / LOG_DT))
+    z = np.zeros((len(cells), Phi.shape[1]))
+    z[:, -1] = 1.0
+    qdot = np.empty((steps, len(cells)))
+    PhiT = np.ascontiguousarray(np.transpose(Phi, (0, 2, 1)))
+    for k in range(steps):
+        qdot[k] = z[:, 1]
+        z = np.einsum("ni,nij->nj", z, PhiT)
+    return np.arange(steps) * LOG_DT, qdot
+
+
+def stability_map(spec: MapSpec, ex: Example = Example()) -> list[dict]:
+    """One entry per (K_e, K_j, sigma) cell: (48), the continuous and the sampled verdicts."""
+    cells = [(float(ke), float(kj), float(s)) for ke in spec.K_e for kj in spec.K_j for s in spec.sigma]
+    t, qdot = continuous_responses(cells, spec.duration, ex)
+    g = growth_rate(t, qdot)
+    rows = []
+    for i, (K_e, K_j, sigma) in enumerate(cells):
+        act, imp, tg = _cell_loop(ex, K_e, K_j, sigma)
+        cond = sufficient_condition(act, imp, tg)
+        cl = closed_loop(act, imp, tg, spec.rate_hz, spec.delay, Link(M=ex.M, D_l=ex.D_l, K_e=K_e))
+        rho = cl.spectral_radius[0]
+        rows.append({"K_e": K_e, "K_j": K_j, "sigma": sigma, "condition_48": bool(cond.satisfied),
+                     "stable_continuous": bool(g[i] < 0.0), "growth_rate": float(g[i]),
+                     "stable_sampled": bool(rho < 1.0), "spectral_radius": float(rho),
+                     "sampled_growth_rate": float(spec.rate_hz * math.log(rho)) if rho > 0 else -math.inf})
+    return rows
+
+
+def sigma_48(K_j: np.ndarray, ex: Example = Example()) -> np.ndarray:
+    """The (48) boundary: the smallest sigma meeting (39) under (47), per K_j (closed form
+    of sigma^2 - sigma = (D_j K_p + K_j K_d) / (D_j K_d) ... for the example's numbers)."""
+    c = (ex.D_j * ex.K_p + np.asarray(K_j) * ex.K_d) / (ex.D_j * ex.K_d)   # 5 + 0.1 K_j for Sec. V-A
+    return 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * c))
+
+
+def summary(rows: Sequence[dict]) -> dict:
+    """Counts per K_e: cells, meeting (48), unstable continuous / sampled among those."""
+    out: dict[str, dict] = {}
+    for ke in sorted({r["K_e"] for r in rows}):
+        rs = [r for r in rows if r["K_e"] == ke]
+        met = [r for r in rs if r["condition_48"]]
+        out[f"{ke:g}"] = {"cells": len(rs), "meet_48": len(met),
+                          "meet_48_unstable_continuous": sum(not r["stable_continuous"] for r in met),
+                          "meet_48_unstable_sampled": sum(not r["stable_sampled"] for r in met),
+                          "stable_continuous": sum(r["stable_continuous"] for r in rs),
+                          "stable_sampled": sum(r["stable_sampled"] for r in rs)}
+    return out
