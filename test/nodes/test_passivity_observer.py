@@ -83,6 +83,7 @@ def test_warn_reports_the_energy_the_offline_observer_finds(domain, tmp_path, si
     assert node["passivity_events"] == obs.events
     assert node["energy_generated_J"] == pytest.approx(obs.energy_generated_J, rel=1e-9)
     assert node["passivity_stops"] == 0
+    assert f"passivity observer {obs.events} event(s)" in bringup.format_summary(s)
     # its own topic, recorded: one message every observer_publish_every (10) commands
     msgs = observer_messages(out / bringup.MCAP_NAME)
     assert len(msgs) == node["commands"] // 10

@@ -588,6 +588,11 @@ def format_summary(s: dict[str, Any]) -> str:
                      f" p99 {us('latency_p99_us')}, max {us('latency_max_us')}; late {pct('late_fraction')}, "
                      f"missing {pct('missing_fraction')}, stalls over 5 ms {p.get('stalls_over_5ms', 'n/a')}, "
                      f"watchdog trips {p.get('watchdog_trips', 0)}")
+    tq = next((v for k, v in s.get("nodes", {}).items() if k.endswith("/torque_controller")), {})
+    if "passivity_events" in tq:
+        lines.append(f"torque_controller: passivity observer {tq['passivity_events']} event(s), "
+                     f"{tq.get('energy_generated_J', 0.0):.4f} J generated at most, "
+                     f"safe torque off by it {tq.get('passivity_stops', 0)}")
     if "lifecycle_error" in s:
         lines.append(f"error: {s['lifecycle_error']}")
     if "hardware_enable" in s:
