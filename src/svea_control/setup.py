@@ -42,7 +42,6 @@ setup(
     entry_points={
         "console_scripts": [
             "svea-gains = svea_control.cli.gains:main",
-            "svea-scenario = svea_control.tools.scenario_driver:main",
             "torque_controller = svea_control.nodes.torque_controller:main",
             "impedance_controller = svea_control.nodes.impedance_controller:main",
             "scenario_driver = svea_control.tools.scenario_driver:main",

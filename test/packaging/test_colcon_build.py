@@ -12,8 +12,8 @@ import pytest
 PACKAGES = ("svea_msgs_py", "svea_control", "svea_sim")
 # every console script, where `ros2 run <pkg> <exe>` looks for it
 EXECUTABLES = {
-    "svea_control": ("svea-gains", "svea-scenario", "torque_controller", "impedance_controller", "scenario_driver", "recorder", "svea-mcap", "hardware", "control_node"),
-    "svea_sim": ("svea-sim", "svea-bringup", "svea-analyze", "plant", "hardware_sim"),
+    "svea_control": ("svea-gains", "torque_controller", "impedance_controller", "scenario_driver", "recorder", "svea-mcap", "hardware", "control_node"),
+    "svea_sim": ("svea-sim", "svea-bringup", "svea-analyze", "plant", "hardware_sim", "virtual_joint"),
 }
 
 

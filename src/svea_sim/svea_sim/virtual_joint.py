@@ -280,17 +280,24 @@ def main(argv: list[str] | None = None) -> int:
     from svea_control.core.config import load_system, resolve_config
     from svea_control.hal.profile import load_profile
 
-    p = argparse.ArgumentParser(prog="svea-virtual-joint", description=main.__doc__.split("\n\n")[0])
-    p.add_argument("--interface", default="udp_multicast")
-    p.add_argument("--channel", default="239.74.163.2")
-    p.add_argument("--profile", default="dlr_bench")
-    p.add_argument("--system", default="table2_svea")
-    p.add_argument("--rate", type=float, default=500.0)
-    p.add_argument("--q0", type=float, default=0.0)
-    a = p.parse_args(argv)
-    system = load_system(resolve_config(a.system, "systems"))
-    profile = load_profile(resolve_config(a.profile, "can"))
-    bus = can.Bus(interface=a.interface, channel=a.channel, receive_own_messages=False)
+    from svea_control.cli.argtypes import finite, parse_args, positive
+    from svea_control.core import ConfigError
+
+    p = argparse.ArgumentParser(prog="virtual_joint", description=main.__doc__.split("\n\n")[0],
+                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--interface", default="udp_multicast", help="python-can interface of the bus")
+    p.add_argument("--channel", default="239.74.163.2", help="python-can channel")
+    p.add_argument("--profile", default="dlr_bench", help="CAN profile (path or name under config/can)")
+    p.add_argument("--system", default="table2_svea", help="system YAML (path or name under config/systems)")
+    p.add_argument("--rate", type=positive, default=500.0, help="the host's cycle rate [Hz]")
+    p.add_argument("--q0", type=finite, default=0.0, help="initial link position [rad]")
+    a = parse_args(p, argv)
+    try:
+        system = load_system(resolve_config(a.system, "systems"))
+        profile = load_profile(resolve_config(a.profile, "can"))
+        bus = can.Bus(interface=a.interface, channel=a.channel, receive_own_messages=False)
+    except (ConfigError, OSError, can.CanError, ValueError) as exc:
+        p.exit(2, f"virtual_joint: error: {exc}\n")
     joint = VirtualJoint(bus, profile, system.actuator, PlantParams.from_dict(system.plant, 1), a.rate, q0=a.q0)
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
