@@ -8,10 +8,13 @@ import pytest
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
-# Forced, not setdefault: whatever the caller (or make) had, this test session
-# gets its own domain, derived deterministically from its PID, in 1..101
-# (Fast DDS on Linux accepts 0..101). Set at import, before any test imports rclpy.
-ROS_DOMAIN_ID = 1 + os.getpid() % 101
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from domains import claim_domain  # noqa: E402
+
+# Forced, not setdefault: whatever the caller (or make) had, this test session gets a
+# domain of its own, in 1..101 from its PID on, claimed machine-wide (test/domains.py).
+# Set at import, before any test imports rclpy.
+ROS_DOMAIN_ID = claim_domain(1 + os.getpid() % 101)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ["ROS_DOMAIN_ID"] = str(ROS_DOMAIN_ID)
 os.environ.pop("ROS_STATIC_PEERS", None)  # no unicast peers off loopback

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from graph_util import Procs, Ros, next_domain_id
+from graph_util import Procs, Ros, next_domain_id, release_domain
 
 
 @pytest.fixture
@@ -33,6 +33,7 @@ def domain() -> int:
             os.environ.pop(k, None)
         else:
             os.environ[k] = v
+    release_domain(did)
 
 
 @pytest.fixture

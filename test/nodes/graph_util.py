@@ -25,6 +25,8 @@ from typing import Any, Callable, Sequence
 import pytest
 import yaml
 
+from domains import claim_domain, release_domain  # noqa: F401  (re-exported for the tests)
+
 SESSION_DOMAIN_ID = int(os.environ["ROS_DOMAIN_ID"])  # set by test/conftest.py at import
 _offsets = itertools.count(1)
 
@@ -39,8 +41,9 @@ PLANT_MODULE = "svea_sim.nodes.plant"
 
 
 def next_domain_id() -> int:
-    """The session's domain plus the next offset, wrapped into 1..101."""
-    return (SESSION_DOMAIN_ID - 1 + next(_offsets)) % 101 + 1
+    """A domain of its own for the next graph: from the session's domain plus the next
+    offset on, the first no process on this machine holds (release it with release_domain)."""
+    return claim_domain((SESSION_DOMAIN_ID - 1 + next(_offsets)) % 101 + 1)
 
 
 def wait_for(pred: Callable[[], Any], timeout: float, interval: float = 0.02, what: str = "condition") -> Any:

@@ -16,7 +16,8 @@ import pytest
 
 from svea_sim.bringup import NODE_MODULES, RunConfig, node_parameters
 
-from graph_util import NO_SAMPLED_GUARD, Procs, controller_at_rate, next_domain_id, wait_for, write_params
+from graph_util import (NO_SAMPLED_GUARD, Procs, controller_at_rate, next_domain_id, release_domain, wait_for,
+                        write_params)
 
 ROUNDS = int(os.environ.get("SVEA_SIGINT_ROUNDS", "2"))
 EXIT_S = 2.0
@@ -49,7 +50,8 @@ def test_sigint_ends_every_process_within_2_s(deployment, tmp_path):
     for rnd in range(ROUNDS):
         logdir = tmp_path / f"round{rnd}"
         logdir.mkdir()
-        procs = Procs(next_domain_id(), logdir)
+        did = next_domain_id()
+        procs = Procs(did, logdir)
         try:
             started = [procs.start(name, mod, ["--params-file", str(params)], flags) for name, mod, flags in spec]
             wait_for(lambda: all(READY[p.name] in p.output() or not p.alive() for p in started), 60.0, 0.05,
@@ -68,4 +70,5 @@ def test_sigint_ends_every_process_within_2_s(deployment, tmp_path):
                     slow.append(f"round {rnd}: {p.name} took {took:.2f} s")
         finally:
             procs.cleanup()
+            release_domain(did)
     assert not slow, slow

@@ -388,6 +388,7 @@ def to_result(rec: Recording, rate_hz: float, scenario, tau_m_max: np.ndarray) -
 def run(cfg: RunConfig, log=print) -> dict[str, Any]:
     """Start, play, stop, summarise.  Returns the summary (also written to out/summary.json)."""
     import rclpy
+    from rclpy.signals import SignalHandlerOptions
 
     from svea_control.nodes.common import make_executor
     from svea_control.tools.lifecycle_manager import LifecycleError, LifecycleManager
@@ -413,7 +414,10 @@ def run(cfg: RunConfig, log=print) -> dict[str, Any]:
     lock = cfg.mode == "lockstep"
     t0_ns: list[int | None] = [0 if lock else None]
 
-    rclpy.init(args=["svea_bringup"])
+    # no rclpy signal handlers: run() may be called inside another program (the tests), whose
+    # SIGINT/SIGTERM must keep working; Ctrl-C raises KeyboardInterrupt here and the
+    # finally below stops every child
+    rclpy.init(args=["svea_bringup"], signal_handler_options=SignalHandlerOptions.NO)
     observer = make_observer(cfg, system.n, cycles, t0_ns)
     nodes = [observer]
     driver = None
@@ -436,33 +440,34 @@ def run(cfg: RunConfig, log=print) -> dict[str, Any]:
     th = threading.Thread(target=spin, daemon=True)
     th.start()
     wall0 = time.monotonic()
-    children = start_children(cfg, params_file, env)
-    log(f"started {', '.join(f'{c.name} (pid {c.proc.pid})' for c in children)}; {cfg.mode} at {cfg.rate_hz:g} Hz")
+    children: list = []
     enabled: tuple[bool, str] | None = None
-    ns = cfg.namespace.rstrip("/")
-    joint = f"{ns}/hardware" if cfg.hardware else f"{ns}/plant"
     lifecycle_error = ""
-    try:
-        mgr = LifecycleManager(observer, [f"{ns}/torque_controller", f"{ns}/impedance_controller", joint])
-        mgr.wait(timeout=60.0)
-        # the controllers first (they answer with zero until active), then the joint: the
-        # plant's activation starts its cycle; the hardware's runs the enable handshake,
-        # through ~/enable, which retries and reports the handshake's answer
-        mgr.bring_up([f"{ns}/torque_controller", f"{ns}/impedance_controller"])
-        mgr.bring_up([joint], activate=not cfg.hardware)
-    except LifecycleError as exc:
-        lifecycle_error = str(exc)
-        log(f"lifecycle: {exc}")
-        enabled = (False, lifecycle_error)
-    if cfg.hardware and not lifecycle_error:
-        enabled = enable_hardware(observer, cfg.namespace, children=children)
-        log(f"hardware: {enabled[1]}")
-        if enabled[0] and driver is not None:
-            driver.arm()
-    timeout = cfg.timeout if cfg.timeout is not None else 120.0 + (60.0 if lock else 3.0) * scen.duration
-    end_ns = None
     ok_end = False
-    try:
+    try:   # from the first child on: whatever happens (Ctrl-C too), every child is stopped below
+        children.extend(start_children(cfg, params_file, env))
+        log(f"started {', '.join(f'{c.name} (pid {c.proc.pid})' for c in children)}; {cfg.mode} at {cfg.rate_hz:g} Hz")
+        ns = cfg.namespace.rstrip("/")
+        joint = f"{ns}/hardware" if cfg.hardware else f"{ns}/plant"
+        try:
+            mgr = LifecycleManager(observer, [f"{ns}/torque_controller", f"{ns}/impedance_controller", joint])
+            mgr.wait(timeout=60.0)
+            # the controllers first (they answer with zero until active), then the joint: the
+            # plant's activation starts its cycle; the hardware's runs the enable handshake,
+            # through ~/enable, which retries and reports the handshake's answer
+            mgr.bring_up([f"{ns}/torque_controller", f"{ns}/impedance_controller"])
+            mgr.bring_up([joint], activate=not cfg.hardware)
+        except LifecycleError as exc:
+            lifecycle_error = str(exc)
+            log(f"lifecycle: {exc}")
+            enabled = (False, lifecycle_error)
+        if cfg.hardware and not lifecycle_error:
+            enabled = enable_hardware(observer, cfg.namespace, children=children)
+            log(f"hardware: {enabled[1]}")
+            if enabled[0] and driver is not None:
+                driver.arm()
+        timeout = cfg.timeout if cfg.timeout is not None else 120.0 + (60.0 if lock else 3.0) * scen.duration
+        end_ns = None
         while time.monotonic() - wall0 < timeout:
             if any(c.proc.poll() is not None for c in children) or (enabled is not None and not enabled[0]):
                 break
@@ -653,6 +658,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"svea-bringup: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("svea-bringup: interrupted; every process it started was stopped", file=sys.stderr)
+        return 130
     print(format_summary(s))
     print(f"summary, params and plots in {cfg.out}/" if cfg.record else
           f"summary and params in {cfg.out}/ (--no-record: for the verdict and plots, svea-analyze the recording)")
