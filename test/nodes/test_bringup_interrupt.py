@@ -33,23 +33,27 @@ def test_ctrl_c_stops_every_child_and_exits_130(domain, tmp_path):
     p = subprocess.Popen([sys.executable, "-m", "svea_sim.bringup", "--mode", "lockstep", "--out", str(tmp_path / "o")],
                          env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines: list[str] = []
+    pids: list[int] = []
     try:
         for line in p.stdout:
             lines.append(line)
             if line.startswith("started "):
                 break
-        pids = [int(x) for x in re.findall(r"pid (\d+)", "".join(lines))]
+        pids += [int(x) for x in re.findall(r"pid (\d+)", "".join(lines))]
         assert pids, lines
         time.sleep(1.0)
         p.send_signal(signal.SIGINT)
         rest = p.communicate(timeout=30)[0]
-    finally:
+        assert p.returncode == 130, "".join(lines) + rest
+        assert "interrupted" in rest
+        wait_for(lambda: not any(alive(x) for x in pids), 10.0, 0.1, "the children to be gone")
+    finally:   # whatever failed, nothing this test started runs on
         if p.poll() is None:
             p.kill()
             p.wait()
-    assert p.returncode == 130, "".join(lines) + rest
-    assert "interrupted" in rest
-    wait_for(lambda: not any(alive(x) for x in pids), 10.0, 0.1, "the children to be gone")
+        for x in pids:
+            if alive(x):
+                os.kill(x, signal.SIGKILL)
 
 
 def test_run_inside_another_program_keeps_its_signal_handlers(domain, tmp_path):

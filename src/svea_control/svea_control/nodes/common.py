@@ -7,6 +7,7 @@ import math
 import signal
 import sys
 import threading
+import time
 from typing import Any, Callable, Iterable, Sequence
 
 import rclpy
@@ -135,6 +136,7 @@ def spin_nodes(nodes: Sequence[Node], executor: str = "events",
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        _drain(ex, never, nodes)
         teardown = Teardown()
         for n in nodes:
             close = getattr(n, "close", None)
@@ -150,6 +152,31 @@ def spin_nodes(nodes: Sequence[Node], executor: str = "events",
         rclpy.try_shutdown()
         teardown.done()
     return 0
+
+
+DRAIN_MAX_S = 3.0
+"""Longest a node with an ``activity()`` counter (the recorder) keeps taking messages after
+a stop request, while they still come."""
+
+
+def _drain(ex: Any, never: Future, nodes: Sequence[Node]) -> None:
+    """After a stop request: spin on while a node's ``activity()`` counter still moves (the
+    recorder takes what DDS already delivered to it), until it rests for the node's
+    ``drain_idle_s`` or :data:`DRAIN_MAX_S` has passed."""
+    probes = [n for n in nodes if callable(getattr(n, "activity", None))]
+    if not probes or not rclpy.ok():
+        return
+    idle = max(float(getattr(n, "drain_idle_s", 0.25)) for n in probes)
+    t0 = time.monotonic()
+    last, quiet = [n.activity() for n in probes], t0
+    try:
+        while rclpy.ok() and time.monotonic() - t0 < DRAIN_MAX_S and time.monotonic() - quiet < idle:
+            ex.spin_until_future_complete(never, timeout_sec=0.05)
+            now = [n.activity() for n in probes]
+            if now != last:
+                last, quiet = now, time.monotonic()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
 
 
 TEARDOWN_S = 5.0

@@ -282,6 +282,13 @@ class RecorderNode(Node):
     def _publish_diagnostics(self) -> None:
         self.pub_diag.publish(diagnostics_msg(self, [self.diagnostics()]))
 
+    #: after a stop request the process spins on until no message came for this long
+    drain_idle_s = 0.25
+
+    def activity(self) -> int:
+        """Messages taken so far (the stop drains what DDS already delivered)."""
+        return self.counts["messages"] + self.counts["dropped_not_recording"]
+
     def close(self) -> None:
         """Finish the file (summary, statistics, index) and print the final counts."""
         w = self.writer
