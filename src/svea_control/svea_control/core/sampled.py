@@ -149,16 +149,7 @@ def continuous_closed_loop(actuator: ActuatorParams, impedance: ImpedanceGains, 
     instant, as the simulator's ideal mode): z' = A z + b q_d with z = [q, qdot, theta,
     thetadot; controller states], the link (M, D_l) on the spring K_e and damper D_e."""
     law = continuous_law_maps(actuator, impedance, torque)[j]
-    B, K, Dj = _joint(actuator, j)
-    M, Dq = link.M, link.D_l + link.D_e
-    Ap = np.array([[0.0, 1.0, 0.0, 0.0],
-                   [-(K + link.K_e) / M, -(Dj + Dq) / M, K / M, Dj / M],
-                   [0.0, 0.0, 0.0, 1.0],
-                   [K / B, Dj / B, -K / B, -(Dj + link.D_m) / B]])
-    bp = np.array([0.0, 0.0, 0.0, 1.0 / B])
-    S = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], Ap[1],
-                  [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0],
-                  [-K, -Dj, K, Dj], [0.0, -K, 0.0, K]])
+    Ap, bp, S = _link_plant(actuator, j, link)
     nx = law.F.shape[0]
     A = np.zeros((4 + nx, 4 + nx))
     A[:4, :4] = Ap + np.outer(bp, law.D @ S)
@@ -264,17 +255,24 @@ class Link:
             _nonneg(name, getattr(self, name))
 
 
-def _closed_matrix(law: LawMaps, actuator: ActuatorParams, j: int, dt: float, delay: int, link: Link) -> np.ndarray:
+def _link_plant(actuator: ActuatorParams, j: int, link: Link) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A, b, S) of the plant (3)-(5) of joint ``j`` on its link and environment:
+    [q, qdot, theta, thetadot]' = A x + b tau_m, and S x the exact signals at a sample."""
     B, K, Dj = _joint(actuator, j)
     M, Dq = link.M, link.D_l + link.D_e
     A = np.array([[0.0, 1.0, 0.0, 0.0],
                   [-(K + link.K_e) / M, -(Dj + Dq) / M, K / M, Dj / M],
                   [0.0, 0.0, 0.0, 1.0],
                   [K / B, Dj / B, -K / B, -(Dj + link.D_m) / B]])
-    Ad, bd = _zoh(A, np.array([0.0, 0.0, 0.0, 1.0 / B]), dt)
     S = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], A[1],
                   [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0],
                   [-K, -Dj, K, Dj], [0.0, -K, 0.0, K]])
+    return A, np.array([0.0, 0.0, 0.0, 1.0 / B]), S
+
+
+def _closed_matrix(law: LawMaps, actuator: ActuatorParams, j: int, dt: float, delay: int, link: Link) -> np.ndarray:
+    A, b, S = _link_plant(actuator, j, link)
+    Ad, bd = _zoh(A, b, dt)
     return _loop_matrix(Ad, bd, S, law, delay)
 
 
