@@ -30,8 +30,11 @@ def alive(pid: int) -> bool:
 
 def test_ctrl_c_stops_every_child_and_exits_130(domain, tmp_path):
     env = dict(os.environ, PYTHONUNBUFFERED="1")
+    # a shell that runs a job in the background starts it with SIGINT ignored, and the
+    # disposition is inherited: give the child the default, as a terminal's Ctrl-C finds it
     p = subprocess.Popen([sys.executable, "-m", "svea_sim.bringup", "--mode", "lockstep", "--out", str(tmp_path / "o")],
-                         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     lines: list[str] = []
     pids: list[int] = []
     try:
