@@ -16,6 +16,7 @@ import signal
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
@@ -137,18 +138,30 @@ class Graph:
         return np.array([q.get(k, np.nan) for k in range(k_step, k_step + cycles)])
 
 
+#: Realtime runs against the plant are compared only when the hardware graph kept up: a run
+#: in which the machine starved it long enough to trip its watchdog (the joint then holds
+#: safe torque off, as it must) compares nothing, and is made again, at most this often.
+ATTEMPTS = 3
+
+
 def test_hardware_graph_matches_the_plant_node(domain, procs, ros, tmp_path):
-    hw = Graph(procs, ros, tmp_path, "hardware")
-    hw.wait_k(50)
-    assert call(ros, f"{HW}/enable").success
-    # each graph's step 3 s ahead of its own clock: time to deliver the set-point (diagnostics
-    # come at 1 Hz); both are at rest at q = q_d = 0 by then, so the responses compare
-    q_hw = hw.step_response(750, 375)
-    hw_diag = ros.diag_of(HW)
-    codes = procs.stop()
-    assert all(c == 0 for c in codes.values()), (codes, procs.describe())
-    # the q_d publisher is transient-local: gone with it, its step cannot reach the next graph
-    ros.node.destroy_publisher(hw.qd)
+    for attempt in range(ATTEMPTS):
+        hw = Graph(procs, ros, tmp_path, "hardware")
+        hw.wait_k(50)
+        assert call(ros, f"{HW}/enable").success
+        # each graph's step 3 s ahead of its own clock: time to deliver the set-point (diagnostics
+        # come at 1 Hz); both are at rest at q = q_d = 0 by then, so the responses compare
+        q_hw = hw.step_response(750, 375)
+        hw_diag = ros.diag_of(HW)
+        codes = procs.stop()
+        assert all(c == 0 for c in codes.values()), (codes, procs.describe())
+        # the q_d publisher is transient-local: gone with it, its step cannot reach the next graph
+        ros.node.destroy_publisher(hw.qd)
+        if not hw_diag.get("watchdog_trips") and not hw_diag.get("faults"):
+            break
+        print(f"attempt {attempt + 1}: the hardware graph was starved ({hw_diag.get('fault')}); again")
+    else:
+        pytest.fail(f"the hardware graph tripped its watchdog in {ATTEMPTS} attempts: {hw_diag}")
     # the plant node, same controllers, same step (a fresh graph in the same domain)
     pl = Graph(procs, ros, tmp_path, "plant")
     pl.wait_k(10)
@@ -256,17 +269,23 @@ def test_main_scenario_through_the_hardware_graph_matches_the_plant_node(domain,
     ctl, system = str(controller_at_rate(tmp_path, RATE)), str(system_without_coulomb(tmp_path))
     runs = {}
     for name, hw in (("hardware", True), ("plant", False)):
-        out = tmp_path / name
-        s = bringup.run(RunConfig(mode="realtime", rate_hz=RATE, system=system, controller=ctl, out=out,
-                                  hardware=hw, timeout=120.0, deployment="separate",
-                                  # the watchdog as in the graphs above (400 ms): under CI load a
-                                  # controller process has been seen to stall for 330 ms
-                                  extra={"torque_controller": {"tau_d_max_age": 5, **NO_SAMPLED_GUARD},
-                                         "impedance_controller": NO_SAMPLED_GUARD,
-                                         "hardware" if hw else "plant": {"watchdog_cycles": 100}}),
-                        log=lambda *_: None)
-        logs = "\n".join(f"--- {p.name}\n{p.read_text()[-2000:]}" for p in sorted(out.glob("*.log")))
-        assert s["completed"] and s["clean_shutdown"], (s["exit_codes"], logs)
+        for attempt in range(ATTEMPTS if hw else 1):
+            out = tmp_path / f"{name}{attempt}"
+            # the watchdog and the silence bound as in the graphs above (400 ms, 200 ms): under
+            # CI load a controller process has been seen to stall for 330 ms
+            joint = {"watchdog_cycles": 100, **({"silent_cycles": 50} if hw else {})}
+            s = bringup.run(RunConfig(mode="realtime", rate_hz=RATE, system=system, controller=ctl, out=out,
+                                      hardware=hw, timeout=120.0, deployment="separate",
+                                      extra={"torque_controller": {"tau_d_max_age": 5, **NO_SAMPLED_GUARD},
+                                             "impedance_controller": NO_SAMPLED_GUARD,
+                                             "hardware" if hw else "plant": joint}),
+                            log=lambda *_: None)
+            logs = "\n".join(f"--- {p.name}\n{p.read_text()[-2000:]}" for p in sorted(out.glob("*.log")))
+            assert s["completed"] and s["clean_shutdown"], (s["exit_codes"], logs)
+            fault = s["nodes"].get("/svea/hardware", {}).get("fault", "") if hw else ""
+            if not fault:
+                break
+            print(f"attempt {attempt + 1}: the hardware graph was starved ({fault}); again")
         runs[name] = (s, dict(np.load(out / "recording.npz")))
     (s_hw, r_hw), (s_pl, r_pl) = runs["hardware"], runs["plant"]
     assert s_hw["hardware_enable"]["success"], s_hw["hardware_enable"]
