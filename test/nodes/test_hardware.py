@@ -140,8 +140,20 @@ class Graph:
 
 #: Realtime runs against the plant are compared only when the hardware graph kept up: a run
 #: in which the machine starved it long enough to trip its watchdog (the joint then holds
-#: safe torque off, as it must) compares nothing, and is made again, at most this often.
+#: safe torque off, as it must), or left more than STARVED_FRACTION of its cycles without a
+#: command, compares nothing (the stated tolerances assume a loop that closed), and is made
+#: again, at most ATTEMPTS times.
 ATTEMPTS = 3
+STARVED_FRACTION = 0.05
+
+
+def starved(diag: dict) -> str:
+    """Why a hardware run compares nothing ('' when it kept up)."""
+    if diag.get("watchdog_trips") or diag.get("faults"):
+        return f"watchdog or fault: {diag.get('fault')}"
+    if float(diag.get("missing_fraction", 0.0)) > STARVED_FRACTION:
+        return f"{100 * float(diag['missing_fraction']):.1f} % of the cycles without a command"
+    return ""
 
 
 def test_hardware_graph_matches_the_plant_node(domain, procs, ros, tmp_path):
@@ -157,11 +169,12 @@ def test_hardware_graph_matches_the_plant_node(domain, procs, ros, tmp_path):
         assert all(c == 0 for c in codes.values()), (codes, procs.describe())
         # the q_d publisher is transient-local: gone with it, its step cannot reach the next graph
         ros.node.destroy_publisher(hw.qd)
-        if not hw_diag.get("watchdog_trips") and not hw_diag.get("faults"):
+        why = starved(hw_diag)
+        if not why:
             break
-        print(f"attempt {attempt + 1}: the hardware graph was starved ({hw_diag.get('fault')}); again")
+        print(f"attempt {attempt + 1}: the hardware graph was starved ({why}); again")
     else:
-        pytest.fail(f"the hardware graph tripped its watchdog in {ATTEMPTS} attempts: {hw_diag}")
+        pytest.fail(f"the hardware graph was starved in {ATTEMPTS} attempts ({why}): {hw_diag}")
     # the plant node, same controllers, same step (a fresh graph in the same domain)
     pl = Graph(procs, ros, tmp_path, "plant")
     pl.wait_k(10)
@@ -282,10 +295,10 @@ def test_main_scenario_through_the_hardware_graph_matches_the_plant_node(domain,
                             log=lambda *_: None)
             logs = "\n".join(f"--- {p.name}\n{p.read_text()[-2000:]}" for p in sorted(out.glob("*.log")))
             assert s["completed"] and s["clean_shutdown"], (s["exit_codes"], logs)
-            fault = s["nodes"].get("/svea/hardware", {}).get("fault", "") if hw else ""
-            if not fault:
+            why = starved(s["nodes"].get("/svea/hardware", {})) if hw else ""
+            if not why:
                 break
-            print(f"attempt {attempt + 1}: the hardware graph was starved ({fault}); again")
+            print(f"attempt {attempt + 1}: the hardware graph was starved ({why}); again")
         runs[name] = (s, dict(np.load(out / "recording.npz")))
     (s_hw, r_hw), (s_pl, r_pl) = runs["hardware"], runs["plant"]
     assert s_hw["hardware_enable"]["success"], s_hw["hardware_enable"]
