@@ -103,10 +103,7 @@ class ControllerChain:
         est_i = est if self.front_imp is None else self.front_imp.update(r.q, self._zero, r.tau_j)
         q_d = self.q_d(r.stamp_ns)
         tau_d, tau_d_dot = imp.update(est_i, q_d)
-        if tq.observer is None:
-            tau_m = tq.update(est, tau_d, tau_d_dot)
-        else:
-            tau_m = tq.update(est, tau_d, tau_d_dot, q_d, imp.gains.K_p)
+        tau_m = tq.update(est, tau_d, tau_d_dot, q_d, imp.gains.K_p)   # q_d, K_p: for the observer
         return ChainOutput(est, q_d, tau_d, tau_d_dot, tau_m)
 
     def _update_split(self, r: JointReading) -> ChainOutput:
@@ -121,6 +118,4 @@ class ControllerChain:
         if ref is None:
             return ChainOutput(est, self._zero, self._zero, self._zero, None)
         tau_d, tau_d_dot, q_d = ref
-        if tq.observer is None:
-            return ChainOutput(est, q_d, tau_d, tau_d_dot, tq.update(est, tau_d, tau_d_dot))
         return ChainOutput(est, q_d, tau_d, tau_d_dot, tq.update(est, tau_d, tau_d_dot, q_d))
