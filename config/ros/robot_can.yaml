@@ -10,11 +10,13 @@
 #   ros2 lifecycle set /svea/hardware activate      # the enable handshake; or ~/enable
 # The hardware node configures itself (opens the bus, cycles with zero torque) but never
 # enables the motor by itself. Config names resolve under share/svea_control/config.
-/svea/control_node:
+# Keys are /**/<node>, so the file applies in any namespace (svea.launch.py namespace:=...).
+#   ros2 launch svea_sim svea.launch.py joint:=can params_file:=<this file>
+/**/control_node:
   ros__parameters:
     joint: can
     impedance: in_process   # topic: the impedance node runs in its own process (split)
-/svea/hardware:
+/**/hardware:
   ros__parameters:
     interface: socketcan
     channel: can0
@@ -24,11 +26,11 @@
     rate_hz: 1000.0
     rt_priority: 80         # SCHED_FIFO for the cycle thread (needs root or an rtprio limit)
     cpu_affinity: [1]
-/svea/torque_controller:
+/**/torque_controller:
   ros__parameters:
     system_file: table2_svea
     controller_file: table3_svea
-/svea/impedance_controller:
+/**/impedance_controller:
   ros__parameters:
     system_file: table2_svea
     controller_file: table3_svea

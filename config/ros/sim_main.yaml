@@ -7,11 +7,12 @@
 #   ros2 run svea_control impedance_controller --ros-args --params-file config/ros/sim_main.yaml
 #   ros2 run svea_control scenario_driver --ros-args -p scenario_file:=main
 # Config names resolve under share/svea_control/config (or the repository's config/).
-# svea-bringup writes the same kind of file (runs/*/params.yaml) for each run.
-/svea/control_node:
+# svea-bringup writes the same kind of file (runs/*/params.yaml) for each run. Keys are
+# /**/<node>, so the file applies in any namespace (svea.launch.py namespace:=...).
+/**/control_node:
   ros__parameters:
     joint: sim              # the simulated plant (svea_sim); can: the CAN hardware node
-/svea/plant:
+/**/plant:
   ros__parameters:
     system_file: table2_svea
     mode: realtime          # or lockstep (then set scenario_file and duration here)
@@ -19,12 +20,12 @@
     q0: [0.0]
     duration: 0.0
     scenario_file: ""
-/svea/torque_controller:
+/**/torque_controller:
   ros__parameters:
     system_file: table2_svea
     controller_file: sim_svea_tc_df
     tau_d_max_age: 5        # realtime: use the newest tau_d up to 5 cycles old
-/svea/impedance_controller:
+/**/impedance_controller:
   ros__parameters:
     system_file: table2_svea
     controller_file: sim_svea_tc_df

@@ -87,15 +87,36 @@ def check_reproduces(summary, sim, rec, raw_coverage, out: Path, cycles: int,
     assert np.max(np.abs(sim.tau_m)) > 10.0
 
 
+def check_sim_time(out: Path, cycles: int, rate: float = 3000.0) -> None:
+    """use_sim_time: the recorder's log times and the nodes' diagnostics stamps are plant
+    time from /clock (a wall-clock stamp would be ~1.8e18 ns), read back with rosbags."""
+    from rosbags.highlevel import AnyReader
+
+    end_ns = cycles * 1e9 / rate
+    with AnyReader([out / "run.mcap"]) as r:
+        by = {c.topic: c for c in r.connections}
+        logs = [log_ns for _, log_ns, _ in r.messages(connections=[by["/svea/joint_states"]])]
+        diag = [r.deserialize(raw, c.msgtype) for c, _, raw in r.messages(connections=[by["/diagnostics"]])]
+        clock = sum(1 for _ in r.messages(connections=[by["/clock"]]))
+    assert len(logs) == cycles and clock > 0
+    # plant time as far as the recorder had seen it (it may lag its backlog, never by the wall clock)
+    assert 0 <= min(logs) and max(logs) <= end_ns + 1e9, (min(logs), max(logs))
+    assert max(logs) - min(logs) > 0.5 * end_ns, "log times do not follow /clock"
+    stamps = [d.header.stamp.sec * 10**9 + d.header.stamp.nanosec for d in diag]
+    assert stamps and all(0 <= t <= end_ns + 1e9 for t in stamps), stamps[:5]
+
+
 def test_lockstep_svea_tc_df_reproduces_the_offline_simulator(domain, tmp_path, scenario_file, raw_coverage):
     summary, sim, rec, out = run_both(tmp_path, scenario_file, "table2_svea", "sim_svea_tc_df", None)
     check_reproduces(summary, sim, rec, raw_coverage, out, cycles=3600)
+    check_sim_time(out, cycles=3600)
 
 
 def test_lockstep_composed_reproduces_the_offline_simulator(domain, tmp_path, scenario_file, raw_coverage):
     # one process, one cycle: the plant's cycle thread runs both controllers' stages
     summary, sim, rec, out = run_both(tmp_path, scenario_file, "table2_svea", "sim_svea_tc_df", None, "composed")
     check_reproduces(summary, sim, rec, raw_coverage, out, cycles=3600, processes=("stack", "recorder"))
+    check_sim_time(out, cycles=3600)
 
 
 def test_lockstep_sea_tc_df_reproduces_the_offline_simulator(domain, tmp_path, scenario_file, raw_coverage):

@@ -126,3 +126,13 @@ def test_analyze_unwritable_outputs(capsys, recording, flag, out) -> None:
     code, err = run(main, argv, capsys)
     assert_one_line(code, err, "svea-analyze", argv)
     assert flag in err
+
+
+def test_analyze_strict_exits_1_only_on_an_unstable_or_non_passive_run(capsys, recording) -> None:
+    from svea_sim.analysis.cli import main, verdict_ok
+    assert main([str(recording), "--strict"]) == 0      # the shipped gains: passive, no collision yet
+    capsys.readouterr()
+    passive = {"energy": {"passive": True}}
+    assert verdict_ok(passive) and verdict_ok({**passive, "collision": {"stable": True}})
+    assert not verdict_ok({"energy": {"passive": False}})
+    assert not verdict_ok({**passive, "collision": {"stable": False}})

@@ -54,7 +54,7 @@ def sweep_subprocess(out):
     j, p = out / "sweep.json", out / "sweep.png"
     cmd = [sys.executable, "-m", "svea_sim.cli", "sweep", "--ideal", "--ke", "10000", "--kj", "200",
            "--sigma", "5,6", "--duration", "8", "--json", str(j), "--plot", str(p)]
-    # the packages as this session imported them (PYTHONPATH may be relative to the repo)
+    # the packages as this test session imported them (PYTHONPATH may be relative to the repo)
     paths = [str(Path(m.__file__).resolve().parents[1]) for m in (svea_sim, svea_control)]
     paths += [str(Path(p).resolve()) for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(paths))
@@ -182,3 +182,12 @@ def test_demo_outputs(demo):
     assert summary["svea_kd20"]["final_saturation_fraction"] < 0.05
     md = (demo / "summary.md").read_text()
     assert md.startswith("# ") and all(f"| {n} |" in md for n in names)
+
+
+def test_strict_exits_1_when_a_judged_run_is_unstable(capsys):
+    """Fig. 9's sigma = 5 grows (the paper's unstable border case); sigma = 7 decays."""
+    from svea_sim.cli import main
+    assert main(["fig9", "--sigma", "5,7", "--strict", "--duration", "10"]) == 1
+    assert "unstable (--strict)" in capsys.readouterr().err
+    assert main(["fig9", "--sigma", "7", "--strict", "--duration", "10"]) == 0
+    assert main(["fig9", "--sigma", "5,7", "--duration", "10"]) == 0     # without --strict: a report

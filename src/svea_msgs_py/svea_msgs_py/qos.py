@@ -12,6 +12,9 @@
   transient-local, depth 100, so that a schedule sent ahead of time reaches a node
   that starts later and no event of a burst is lost.
 * :data:`DIAGNOSTICS` -- reliable, depth 10 (the ROS convention for /diagnostics).
+* :data:`CLOCK` -- ``/clock``: best effort, keep-last 1, as rclcpp's ``ClockQoS`` and
+  rclpy's time source use (a reliable reader would not match a best-effort writer such
+  as a bag player).
 """
 
 from __future__ import annotations
@@ -36,6 +39,9 @@ SETPOINT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 
 DIAGNOSTICS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                   reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
 
 
 def control(reliable: bool = True) -> QoSProfile:

@@ -18,7 +18,6 @@ gets SIGINT and must exit with 0.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
@@ -35,11 +34,11 @@ import numpy as np
 import yaml
 
 from svea_control.core import ConfigError
-from svea_control.cli.argtypes import int_in, parse_args, positive
+from svea_control.argtypes import int_in, parse_args, parser, positive
 from svea_control.core.config import load_controller, load_system, load_yaml, resolve_config
 from svea_control.core.scenario import load_scenario, seconds_to_ns
 
-from svea_control.nodes.common import SUMMARY_TAG
+from svea_control.nodes.common import SUMMARY_TAG, wall_timer
 
 from .metrics import REALTIME_VERDICT, collision_verdict
 from .simulator import SimResult
@@ -170,6 +169,9 @@ def node_parameters(cfg: RunConfig, managed: bool = False) -> dict[str, dict[str
             out[f"{ns}/virtual_joint"]["scenario_file"] = scnp
     if cfg.mcap:
         out[f"{ns}/recorder"] = {"output": str(cfg.out / MCAP_NAME), "scenario_file": scnp, "executor": cfg.executor}
+    if lock:   # node clocks, diagnostics stamps and recorder log times follow the joint's /clock
+        for d in out.values():
+            d["use_sim_time"] = True
     for node, extra in cfg.extra.items():
         out[f"{ns}/{node}"].update(extra)
     return {k: {"ros__parameters": v} for k, v in out.items()}
@@ -327,7 +329,7 @@ def make_observer(cfg: RunConfig, n: int, cycles: int, t0_ns: list[int | None]):
                 self._tau_d_sub = self.create_subscription(JointState, topics.TAU_D, self._tau_d, q)
                 self._link_sub = None
                 self._matched_at: float | None = None
-                self._gate = self.create_timer(0.02, self._subscribe_link)
+                self._gate = wall_timer(self, 0.02, self._subscribe_link)
 
         def _subscribe_link(self) -> None:
             # matched on our side; the writers match us a little later (discovery is not
@@ -616,29 +618,45 @@ def format_summary(s: dict[str, Any]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="svea-bringup", description=__doc__.split("\n\n")[0])
-    p.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime")
-    p.add_argument("--rate", type=positive, default=3000.0, help="plant rate [Hz]")
-    p.add_argument("--system", default="table2_svea")
-    p.add_argument("--controller", default="sim_svea_tc_df")
-    p.add_argument("--scenario", default="main")
+    p = parser("svea-bringup", __doc__.split("\n\n")[0],
+               examples=("svea-bringup --out runs/rt",
+                         "svea-bringup --mode lockstep --out runs/lock",
+                         "svea-bringup --deployment split --out runs/split",
+                         "svea-bringup --deployment separate --rate 500 --controller sim_svea_tc_df_500hz",
+                         "svea-bringup --hardware --out runs/can",
+                         "svea-bringup --rt-priority 80 --cpu 1 --out runs/fifo"),
+               exit_codes="0 the run completed and every process exited 0; 1 it did not (a transition refused, "
+                          "the joint never enabled, a process failed); 2 bad input; 130 interrupted (Ctrl-C), "
+                          "after every process it started was stopped")
+    p.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime",
+                   help="realtime: paced by the wall clock; lockstep: every cycle waits for its command, on /clock "
+                        "(deterministic, bit-exact with the offline simulator)")
+    p.add_argument("--rate", type=positive, default=3000.0, help="control rate [Hz]")
+    p.add_argument("--system", default="table2_svea", help="system YAML (path or name under config/systems)")
+    p.add_argument("--controller", default="sim_svea_tc_df",
+                   help="controller YAML (path or name under config/controllers)")
+    p.add_argument("--scenario", default="main", help="scenario YAML (path or name under config/scenarios)")
     p.add_argument("--duration", type=positive, default=None, help="override the scenario duration [s]")
     p.add_argument("--deployment", choices=DEPLOYMENTS, default="composed",
                    help="composed: the joint and both controllers in one process, one cycle (control_node); "
                         "split: the joint and the torque loop in one cycle, the impedance node in its own "
-                        "process; separate: three processes over DDS (default: %(default)s)")
-    p.add_argument("--executor", choices=("events", "single"), default="events")
-    p.add_argument("--params-file", action="append", default=[], help="extra ROS params file (repeatable)")
-    p.add_argument("--out", default="runs/bringup")
+                        "process; separate: three processes over DDS")
+    p.add_argument("--executor", choices=("events", "single"), default="events",
+                   help="rclpy executor of every node: events (EventsExecutor) or single (SingleThreadedExecutor)")
+    p.add_argument("--params-file", action="append", default=[], metavar="YAML",
+                   help="extra ROS params file, applied after the generated one (repeatable)")
+    p.add_argument("--out", default="runs/bringup",
+                   help="directory for params.yaml, summary.json, the recording and plots")
     p.add_argument("--rt-priority", type=int_in(0, 99), default=0,
-                   help="SCHED_FIFO priority of the plant's cycle thread")
+                   help="SCHED_FIFO priority of the joint's cycle thread (0: default policy)")
     p.add_argument("--cpu", type=int_in(0, 4095), action="append", default=[],
-                   help="pin the plant's cycle thread (repeatable)")
-    p.add_argument("--no-record", action="store_true", help="observe timing only (lighter)")
+                   help="pin the joint's cycle thread to this CPU (repeatable)")
+    p.add_argument("--no-record", action="store_true", help="the bring-up observes timing only, no recording.npz or plots (lighter)")
     p.add_argument("--no-mcap", action="store_true", help="do not start the MCAP recorder")
     p.add_argument("--hardware", action="store_true",
                    help="the hardware node over CAN with a virtual joint instead of the plant node (realtime)")
-    p.add_argument("--can-profile", default="dlr_bench", help="with --hardware: the CAN profile")
+    p.add_argument("--can-profile", default="dlr_bench", help="with --hardware: the CAN profile (path or name under "
+                   "config/can)")
     p.add_argument("--device-in-thread", action="store_true",
                    help="with --hardware: the virtual joint answers inside the hardware node's send(), as a joint "
                         "that answers at once (times the host side of the CAN path)")

@@ -23,11 +23,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from svea_control.cli.argtypes import finite as _finite
-from svea_control.cli.argtypes import finite_list as _floats
-from svea_control.cli.argtypes import int_in
-from svea_control.cli.argtypes import parse_args
-from svea_control.cli.argtypes import positive as _positive
+from svea_control.argtypes import finite as _finite
+from svea_control.argtypes import finite_list as _floats
+from svea_control.argtypes import int_in
+from svea_control.argtypes import EXIT_CODES, EXIT_CODES_STRICT, parse_args, parser, subparser
+from svea_control.argtypes import positive as _positive
 from svea_control.core import ActuatorParams, ConfigError, ImpedanceGains, sigma_min
 
 from . import plots
@@ -250,68 +250,103 @@ def _say(a: argparse.Namespace, text: str) -> None:
         print(text)
 
 
+STRICT_HELP = "exit 1 when a judged run is unstable"
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="svea-sim", description=__doc__.split("\n\n")[0])
-    sub = p.add_subparsers(dest="command", required=True)
+    p = parser("svea-sim", __doc__.split("\n\n")[0] + "\n\n" + __doc__.split("\n\n")[2],
+               examples=("svea-sim demo --out runs/demo",
+                         "svea-sim sweep --ideal --plot runs/fig8.png",
+                         "svea-sim collision --actuator sea --kd 5 --json -",
+                         "svea-sim map --rate 1000 --delay 1 --plot runs/map.png",
+                         "svea-sim SUBCOMMAND --help"),
+               exit_codes=EXIT_CODES_STRICT)
+    sub = p.add_subparsers(dest="command", required=True, metavar="SUBCOMMAND")
 
-    sw = sub.add_parser("sweep", help="Fig. 8: stability over (K_e, K_j, sigma)")
+    sw = subparser(sub, "sweep", "Fig. 8: stability over (K_e, K_j, sigma)",
+                   examples=("svea-sim sweep --ideal --ke 100,10000 --kj 100,200,300,400,500 --sigma 3,4,5,6,7,8 "
+                             "--json runs/sweep.json --plot runs/fig8.png",),
+                   exit_codes=EXIT_CODES_STRICT)
     sw.add_argument("--ideal", action="store_true", help="Sec. V-A ideal mode (exact signals, continuous rate)")
-    sw.add_argument("--ke", type=_floats, default=[100.0, 10000.0],
-                    help="environment stiffnesses K_e [Nm/rad] (0: none)")
-    sw.add_argument("--kj", type=_floats, default=[100.0, 200.0, 300.0, 400.0, 500.0],
-                    help="joint stiffnesses K_j [Nm/rad]")
-    sw.add_argument("--sigma", type=_floats, default=[3.0, 4.0, 5.0, 6.0, 7.0, 8.0], help="tuning parameters of (47)")
+    sw.add_argument("--ke", type=_floats, default=[100.0, 10000.0], metavar="LIST",
+                    help="environment stiffnesses K_e [Nm/rad], comma-separated (0: none)")
+    sw.add_argument("--kj", type=_floats, default=[100.0, 200.0, 300.0, 400.0, 500.0], metavar="LIST",
+                    help="joint stiffnesses K_j [Nm/rad], comma-separated")
+    sw.add_argument("--sigma", type=_floats, default=[3.0, 4.0, 5.0, 6.0, 7.0, 8.0], metavar="LIST",
+                    help="tuning parameters sigma of (47), comma-separated")
     sw.add_argument("--duration", type=_positive, default=20.0, help="simulated seconds per cell")
-    sw.add_argument("--dt", type=_positive, default=5e-4, help="ideal: RK4 step; discrete: ignored (3 kHz)")
+    sw.add_argument("--dt", type=_positive, default=5e-4, help="ideal mode: the RK4 step [s]; discrete: unused")
 
-    f9 = sub.add_parser("fig9", help="Fig. 9: the borderline responses")
+    f9 = subparser(sub, "fig9", "Fig. 9: the responses around the (48) border for one K_j",
+                   examples=("svea-sim fig9 --json runs/fig9.json --plot runs/fig9.png",
+                             "svea-sim fig9 --kj 300 --sigma 4,5,6"),
+                   exit_codes=EXIT_CODES_STRICT)
     f9.add_argument("--kj", type=_positive, default=200.0, help="joint stiffness K_j [Nm/rad]")
     f9.add_argument("--ke", type=_finite, default=10000.0, help="environment stiffness K_e [Nm/rad] (0: none)")
-    f9.add_argument("--sigma", type=_floats, default=[5.0, 6.0, 7.0], help="tuning parameters of (47)")
+    f9.add_argument("--sigma", type=_floats, default=[5.0, 6.0, 7.0], metavar="LIST",
+                    help="tuning parameters sigma of (47), comma-separated")
     f9.add_argument("--duration", type=_positive, default=20.0, help="simulated seconds")
     f9.add_argument("--dt", type=_positive, default=5e-4, help="RK4 step [s]")
 
-    co = sub.add_parser("collision", help="Sec. V-B main scenario (Fig. 12/13)")
-    co.add_argument("--actuator", choices=("sea", "svea"), required=True)
-    co.add_argument("--kd", type=_positive, default=None, help="impedance damping K_d (default: the config's)")
-    co.add_argument("--sigma", dest="sigma_override", type=_positive, default=None, help="override sigma")
+    co = subparser(sub, "collision", "Sec. V-B main scenario for one actuator (Fig. 12/13)",
+                   examples=("svea-sim collision --actuator svea --kd 20 --json runs/svea.json --plot runs/svea.png",
+                             "svea-sim collision --actuator sea --kd 5 --strict"),
+                   exit_codes=EXIT_CODES_STRICT)
+    co.add_argument("--actuator", choices=("sea", "svea"), required=True,
+                    help="sea: Table II SEA with the SEA TC-DF; svea: Table II SvEA with the SvEA TC-DF")
+    co.add_argument("--kd", type=_positive, default=None, help="impedance damping K_d [Nm s/rad] (default: the "
+                    "controller file's)")
+    co.add_argument("--sigma", dest="sigma_override", type=_positive, default=None, metavar="SIGMA",
+                    help="tuning parameter sigma (default: the controller file's)")
 
-    ru = sub.add_parser("run", help="any system/controller/scenario YAML combination")
-    ru.add_argument("--ideal", action="store_true")
+    ru = subparser(sub, "run", "any system, controller and scenario YAML combination",
+                   examples=("svea-sim run --system table2_svea --controller svea_tc_vs --scenario main --json -",
+                             "svea-sim run --ideal --controller sim_svea_tc_df --duration 8"),
+                   exit_codes=EXIT_CODES_STRICT)
+    ru.add_argument("--ideal", action="store_true", help="Sec. V-A ideal mode (exact signals, continuous rate)")
 
-    de = sub.add_parser("demo", help="the main scenario for SvEA K_d=20, SEA K_d=20 and K_d=5, plots + summary")
-    de.add_argument("--out", default="runs/demo")
+    de = subparser(sub, "demo", "the main scenario for SvEA K_d = 20, SEA K_d = 20 and K_d = 5: plots and a summary",
+                   examples=("svea-sim demo --out runs/demo",), exit_codes=EXIT_CODES)
+    de.add_argument("--out", default="runs/demo", help="directory for the plots and summary")
 
-    mp = sub.add_parser("map", help="dense Fig. 8 map: the ideal continuous loop and the sampled loop, per K_e")
+    mp = subparser(sub, "map", "dense Fig. 8 map: the ideal continuous loop and the sampled loop, per K_e",
+                   examples=("svea-sim map --json runs/map.json --plot runs/map.png",
+                             "svea-sim map --rate 500 --delay 1 --ke 10000 --sigma-cells 40 --kj-cells 25"),
+                   exit_codes=EXIT_CODES)
     mp.add_argument("--rate", type=_positive, default=3000.0, help="control rate of the sampled loop [Hz]")
     mp.add_argument("--delay", type=int_in(0, 1000), default=0, metavar="CYCLES",
-                    help="whole periods between a state and its command's application (default 0)")
-    mp.add_argument("--ke", type=_floats, default=[100.0, 10000.0], help="environment stiffnesses K_e [Nm/rad]")
-    mp.add_argument("--sigma-min", type=_positive, default=2.0)
-    mp.add_argument("--sigma-max", type=_positive, default=10.0)
-    mp.add_argument("--sigma-cells", type=int_in(2, 2000), default=80)
-    mp.add_argument("--kj-min", type=_positive, default=50.0)
-    mp.add_argument("--kj-max", type=_positive, default=600.0)
-    mp.add_argument("--kj-cells", type=int_in(2, 2000), default=50)
-    mp.add_argument("--duration", type=_positive, default=20.0, help="simulated seconds per cell (default 20)")
+                    help="whole periods between a state and its command's application")
+    mp.add_argument("--ke", type=_floats, default=[100.0, 10000.0], metavar="LIST",
+                    help="environment stiffnesses K_e [Nm/rad], comma-separated")
+    mp.add_argument("--sigma-min", type=_positive, default=2.0, help="smallest sigma of the grid")
+    mp.add_argument("--sigma-max", type=_positive, default=10.0, help="largest sigma of the grid")
+    mp.add_argument("--sigma-cells", type=int_in(2, 2000), default=80, help="sigma values of the grid")
+    mp.add_argument("--kj-min", type=_positive, default=50.0, help="smallest K_j of the grid [Nm/rad]")
+    mp.add_argument("--kj-max", type=_positive, default=600.0, help="largest K_j of the grid [Nm/rad]")
+    mp.add_argument("--kj-cells", type=int_in(2, 2000), default=50, help="K_j values of the grid")
+    mp.add_argument("--duration", type=_positive, default=20.0, help="simulated seconds per cell")
     mp.add_argument("--json", metavar="PATH", default=None, help="write every cell as JSON ('-': stdout)")
     mp.add_argument("--plot", metavar="PNG", default=None, help="write the figure")
 
-    t3 = sub.add_parser("table3", help="Sec. V-C: the Table III gain sets on the main scenario, plots + summary")
-    t3.add_argument("--out", default="runs/table3", help="directory for the plots and summary (default runs/table3)")
+    t3 = subparser(sub, "table3", "Sec. V-C: the Table III gain sets on the main scenario, plots and a summary",
+                   examples=("svea-sim table3 --out runs/table3",), exit_codes=EXIT_CODES)
+    t3.add_argument("--out", default="runs/table3", help="directory for the plots and summary")
     t3.add_argument("--scenario", default="main", help="scenario YAML (path or name under config/scenarios)")
     t3.add_argument("--duration", type=_positive, default=None, help="override the scenario duration [s]")
 
     for sp in (co, ru, de):
         sp.add_argument("--system", default=None if sp is not ru else "table2_svea",
-                        help="system YAML (path or name under config/systems)")
+                        help="system YAML (path or name under config/systems)" if sp is ru else
+                        "system YAML (path or name under config/systems; default: the actuator's Table II)")
         sp.add_argument("--controller", default=None if sp is not ru else "sim_svea_tc_df",
-                        help="controller YAML (path or name under config/controllers)")
+                        help="controller YAML (path or name under config/controllers)" if sp is ru else
+                        "controller YAML (path or name under config/controllers; default: the actuator's)")
         sp.add_argument("--scenario", default="main", help="scenario YAML (path or name under config/scenarios)")
         sp.add_argument("--duration", type=_positive, default=None, help="override the scenario duration [s]")
     for sp in (sw, f9, co, ru):
         sp.add_argument("--json", metavar="PATH", default=None, help="write the JSON summary ('-': stdout)")
         sp.add_argument("--plot", metavar="PNG", default=None, help="write the figure")
+        sp.add_argument("--strict", action="store_true", help=STRICT_HELP)
     return p
 
 
@@ -319,15 +354,27 @@ COMMANDS = {"sweep": cmd_sweep, "fig9": cmd_fig9, "collision": cmd_collision, "r
             "table3": cmd_table3, "map": cmd_map}
 
 
+def unstable(command: str, res: dict) -> bool:
+    """Whether a judged run of ``command`` came out unstable (what ``--strict`` exits 1 on)."""
+    if command in ("sweep", "fig9"):
+        return not all(r["stable"] for r in res["rows"])
+    if command in ("collision", "run"):
+        return res.get("stable_after_collision") is False
+    return False
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    a = parse_args(parser, argv)
+    p = build_parser()
+    a = parse_args(p, argv)
     try:
-        COMMANDS[a.command](a)
+        res = COMMANDS[a.command](a)
     except ConfigError as exc:
-        parser.exit(2, f"svea-sim: error: {exc}\n")
+        p.exit(2, f"svea-sim: error: {exc}\n")
     except OSError as exc:   # an output path that cannot be written
-        parser.exit(2, f"svea-sim: error: cannot write {exc.filename or ''}: {exc.strerror or exc}\n")
+        p.exit(2, f"svea-sim: error: cannot write {exc.filename or ''}: {exc.strerror or exc}\n")
+    if getattr(a, "strict", False) and unstable(a.command, res):
+        print(f"svea-sim: {a.command}: unstable (--strict)", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -97,7 +97,7 @@ def bounce_peaks(dev: np.ndarray, threshold: float) -> list[float]:
 
 #: Verdict tolerances for runs against the wall clock (:func:`collision_verdict` keywords).
 #: There a command that comes a cycle late is a delay in the loop, and delays inject a little
-#: energy at random times.  Measured on this machine, a 250 Hz hardware-graph run with one
+#: energy at random times.  In a 250 Hz hardware-graph run with one
 #: core kept busy by another process:
 #:
 #: * bounces that had decayed from 10 mrad to 0.2 mrad were re-excited to 0.3-0.4 mrad, so

@@ -274,17 +274,18 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m svea_sim.virtual_joint``: the device side on any python-can bus, in a
     process of its own, until SIGINT/SIGTERM (e.g. ``--interface udp_multicast`` inside
     ``unshare -n`` to test the HAL across processes on loopback only)."""
-    import argparse
     import signal
 
     from svea_control.core.config import load_system, resolve_config
     from svea_control.hal.profile import load_profile
 
-    from svea_control.cli.argtypes import finite, parse_args, positive
+    from svea_control.argtypes import finite, parse_args, parser, positive
     from svea_control.core import ConfigError
 
-    p = argparse.ArgumentParser(prog="virtual_joint", description=main.__doc__.split("\n\n")[0],
-                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p = parser("virtual_joint", main.__doc__.split("\n\n")[0],
+               examples=("virtual_joint --interface udp_multicast --rate 500   (inside unshare -n, loopback only)",),
+               exit_codes="0 stopped by SIGINT/SIGTERM; 2 bad input (profile, system, or a bus that cannot be "
+                          "opened)")
     p.add_argument("--interface", default="udp_multicast", help="python-can interface of the bus")
     p.add_argument("--channel", default="239.74.163.2", help="python-can channel")
     p.add_argument("--profile", default="dlr_bench", help="CAN profile (path or name under config/can)")

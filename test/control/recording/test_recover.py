@@ -64,3 +64,24 @@ def test_an_output_that_cannot_be_written_is_refused_by_name(tmp_path, full_file
     assert main(["recover", str(full_file), "-o", str(bad)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and str(bad) in err and "Traceback" not in err
+
+
+def test_recover_exit_codes_ok_nothing_recovered_and_bad_input(tmp_path, full_file, capsys) -> None:
+    from svea_control.cli.mcap_tool import main
+    assert main(["recover", str(full_file), "-o", str(tmp_path / "a.mcap")]) == 0
+    head = tmp_path / "head.mcap"
+    data = full_file.read_bytes()
+    for n in range(8, 4096):     # the shortest prefix that is an MCAP file: magic and header, no message
+        head.write_bytes(data[:n])
+        try:
+            if recover(head, tmp_path / "probe.mcap").messages == 0:
+                break
+        except RecoveryError:
+            continue
+    else:
+        pytest.fail("no prefix with a header and no message")
+    assert main(["recover", str(head), "-o", str(tmp_path / "b.mcap")]) == 1
+    assert "no complete message" in capsys.readouterr().err
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"not an mcap")
+    assert main(["recover", str(junk), "-o", str(tmp_path / "c.mcap")]) == 2

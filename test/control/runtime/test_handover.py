@@ -17,7 +17,7 @@ def test_take_returns_the_newest_offer_once():
 
 def test_no_offer_is_lost_while_the_cycle_takes_concurrently():
     # An offer that lands while the cycle takes the previous one must be delivered
-    # at a later take; the old read-then-clear pattern dropped it.
+    # at a later take (a read-then-clear would drop it).
     h: Handover[int] = Handover()
     n = 20000
     taken: list[int] = []

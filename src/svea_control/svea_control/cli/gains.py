@@ -30,13 +30,21 @@ import math
 import sys
 from typing import Any, Sequence
 
-from svea_control.cli.argtypes import parse_args
-from svea_control.cli.argtypes import finite, int_in, positive
+from svea_control.argtypes import parse_args, parser, subparser
+from svea_control.argtypes import finite, int_in, positive
 from svea_control.core import (ActuatorParams, ConfigError, ImpedanceGains, TorqueGains, exact_check,
                                gains_from_sigma, sigma_min, sufficient_condition)
 from svea_control.core import sampled
 
 LAW = {"sea": "sea_tc_df", "svea": "svea_tc_df"}
+EXAMPLES = (
+    "svea-gains check --actuator svea --B 1.62 --Kj 200 --Dj 10 --Kp 100 --Kd 20 --sigma 6",
+    "svea-gains check --actuator sea --B 1.62 --Kj 400 --Kp 100 --Kd 5 --Ld 0.3276 --Lp 3.75 --Li 3.75 --json -",
+    "svea-gains check --actuator svea --B 1.62 --Kj 50 --Dj 10 --Kp 100 --Kd 20 --sigma 4.5 "
+    "--rate 500 --ke 1e4 --M 1 --Dl 0.01 --strict",
+)
+EXIT_CODES = ("0 checked; 1 with --strict, when a requested condition fails (the sufficient condition, "
+              "stable_with_ke, robust_stable); 2 bad input (the message names the flag)")
 FLAG = {"actuator.B": "--B", "actuator.K_j": "--Kj", "actuator.D_j": "--Dj", "impedance.K_p": "--Kp",
         "impedance.K_d": "--Kd", "torque.sigma": "--sigma", "torque.L_d": "--Ld", "torque.L_p": "--Lp",
         "torque.L_i": "--Li"}
@@ -62,9 +70,11 @@ def _scalar_or_list(values: Sequence[float]) -> Any:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="svea-gains", description=__doc__.split("\n\n")[0])
-    sub = p.add_subparsers(dest="command", required=True)
-    c = sub.add_parser("check", help="sufficient condition and exact passivity verdict for one gain set")
+    p = parser("svea-gains", __doc__.split("\n\n")[0], examples=EXAMPLES, exit_codes=EXIT_CODES)
+    sub = p.add_subparsers(dest="command", required=True, metavar="SUBCOMMAND")
+    c = subparser(sub, "check", "sufficient condition and exact passivity verdict for one gain set",
+                  description=__doc__.split("\n\n", 1)[1].rsplit("\n\nExit codes", 1)[0], examples=EXAMPLES,
+                  exit_codes=EXIT_CODES)
     c.add_argument("--actuator", choices=sorted(LAW), required=True, help="sea (D_j = 0) or svea (D_j > 0)")
     c.add_argument("--B", type=_floats, required=True, help="motor inertia, link side [kg m^2]")
     c.add_argument("--Kj", type=_floats, required=True, help="joint stiffness K_j [Nm/rad]")
@@ -83,16 +93,16 @@ def build_parser() -> argparse.ArgumentParser:
     s = c.add_argument_group("sampled loop (core/sampled.py)")
     s.add_argument("--rate", type=positive, default=None, metavar="HZ", help="control rate: judge the sampled loop")
     s.add_argument("--delay", type=int_in(0, 1000), default=0, metavar="CYCLES",
-                   help="whole periods between the state and its command's application (default 0)")
+                   help="whole periods between the state and its command's application")
     s.add_argument("--ke", type=_nonneg_float, default=None, metavar="K",
                    help="environment spring [Nm/rad]: closed-loop stability against it")
-    s.add_argument("--M", type=positive, default=1.0, help="link inertia [kg m^2] (default 1)")
-    s.add_argument("--Dl", type=_nonneg_float, default=0.0, help="link viscous friction [Nm s/rad] (default 0)")
-    s.add_argument("--Dm", type=_nonneg_float, default=0.0, help="motor viscous friction [Nm s/rad] (default 0)")
+    s.add_argument("--M", type=positive, default=1.0, help="link inertia [kg m^2]")
+    s.add_argument("--Dl", type=_nonneg_float, default=0.0, help="link viscous friction [Nm s/rad]")
+    s.add_argument("--Dm", type=_nonneg_float, default=0.0, help="motor viscous friction [Nm s/rad]")
     s.add_argument("--ke-max", type=_nonneg_float, default=None, metavar="K",
                    help="robust stability against every spring up to K [Nm/rad]")
     s.add_argument("--de-max", type=_nonneg_float, default=0.0, metavar="D",
-                   help="... and every damper up to D [Nm s/rad] (default 0)")
+                   help="... and every damper up to D [Nm s/rad]")
     return p
 
 

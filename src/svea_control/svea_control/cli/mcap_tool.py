@@ -12,7 +12,7 @@ import sys
 from typing import Sequence
 
 from ..recording.reader import RunFileError, read_raw
-from .argtypes import parse_args
+from ..argtypes import parse_args, parser, subparser
 from ..recording.recover import RecoveryError, recover
 
 
@@ -32,19 +32,38 @@ def _info(path: str, as_json: bool) -> int:
     return 0
 
 
+EXIT_CODES = ("0 done; 1 recover: the input held no complete message (the output is a valid, empty file); "
+              "2 bad input (not an MCAP file, unreadable input, unwritable output)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = parser("svea-mcap", __doc__.split("\n\n")[0],
+               examples=("svea-mcap info runs/demo/graph/run.mcap", "svea-mcap info run.mcap --json",
+                         "svea-mcap recover killed.mcap -o fixed.mcap"), exit_codes=EXIT_CODES)
+    sub = p.add_subparsers(dest="cmd", required=True, metavar="SUBCOMMAND")
+    r = subparser(sub, "recover", "turn a file from a killed recorder into a valid, indexed one",
+                  description="Copy every complete record of INPUT (a file whose writer was killed: no summary, "
+                              "perhaps a torn last chunk) into a finished, indexed OUTPUT.",
+                  examples=("svea-mcap recover killed.mcap -o fixed.mcap",), exit_codes=EXIT_CODES)
+    r.add_argument("input", help="the MCAP file of a killed recorder")
+    r.add_argument("-o", "--output", required=True, help="where to write the recovered file (not the input)")
+    i = subparser(sub, "info", "topics, types, counts, duration, metadata",
+                  examples=("svea-mcap info run.mcap --json",), exit_codes=EXIT_CODES)
+    i.add_argument("file", help="an MCAP file")
+    i.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    return p
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="svea-mcap", description=__doc__.split("\n\n")[0])
-    sub = p.add_subparsers(dest="cmd", required=True)
-    r = sub.add_parser("recover", help="turn a file from a killed recorder into a valid, indexed one")
-    r.add_argument("input")
-    r.add_argument("-o", "--output", required=True)
-    i = sub.add_parser("info", help="topics, types, counts, duration, metadata")
-    i.add_argument("file")
-    i.add_argument("--json", action="store_true")
+    p = build_parser()
     a = parse_args(p, argv)
     try:
         if a.cmd == "recover":
-            print(recover(a.input, a.output).text())
+            rep = recover(a.input, a.output)
+            print(rep.text())
+            if rep.messages == 0:
+                print(f"svea-mcap: {a.input}: no complete message to recover", file=sys.stderr)
+                return 1
             return 0
         return _info(a.file, a.json)
     except (RecoveryError, RunFileError) as exc:

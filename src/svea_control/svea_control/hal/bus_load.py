@@ -16,7 +16,6 @@ real bus, whatever the host's speed.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from dataclasses import dataclass
 from typing import Sequence
@@ -88,13 +87,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     """``python -m svea_control.hal.bus_load PROFILE --rate HZ``: the bus load of a cycle."""
     from ..core.config import ConfigError, resolve_config
 
-    ap = argparse.ArgumentParser(prog="python -m svea_control.hal.bus_load",
-                                 description="Per-cycle CAN traffic of a profile and the highest rate it allows.")
+    from ..argtypes import parse_args, parser
+
+    ap = parser("python -m svea_control.hal.bus_load",
+                "Per-cycle CAN traffic of a profile (worst-case bit stuffing) and the highest rate it allows.",
+                examples=("python -m svea_control.hal.bus_load dlr_bench --rate 3000",
+                          "python -m svea_control.hal.bus_load config/can/cia402_cst.yaml --rate 1000 --rx-budget 0.5"),
+                exit_codes="0 the profile fits the rate; 1 it does not; 2 bad input (unreadable profile, bad option)")
     ap.add_argument("profile", help="profile file, or a name under config/can (e.g. dlr_bench)")
-    ap.add_argument("--rate", type=float, default=1000.0, help="cycle rate [Hz] (default: %(default)s)")
-    ap.add_argument("--rx-budget", type=float, default=0.6,
-                    help="fraction of the period for the state to arrive (default: %(default)s)")
-    a = ap.parse_args(argv)
+    ap.add_argument("--rate", type=float, default=1000.0, help="cycle rate [Hz]")
+    ap.add_argument("--rx-budget", type=float, default=0.6, help="fraction of the period for the state to arrive")
+    a = parse_args(ap, argv)
     if not (a.rate > 0 and 0 < a.rx_budget <= 1):
         ap.error("--rate must be > 0 and --rx-budget in (0, 1]")
     try:

@@ -1,4 +1,4 @@
-"""Helpers shared by the svea nodes: parameter descriptors, executors, spinning
+"""Helpers shared by the svea nodes: executors, spinning
 until SIGINT/SIGTERM with a clean exit code, diagnostics."""
 
 from __future__ import annotations
@@ -12,14 +12,18 @@ from typing import Any, Callable, Iterable, Sequence
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
+from .schema import Param
+
 EXECUTORS = ("events", "single")
+EXECUTOR = Param("executor", "string", "events", "executor: events (rclpy's EventsExecutor, lighter on CPU) or "
+                 "single (SingleThreadedExecutor)", choices=EXECUTORS, read_only=True)
 SUMMARY_TAG = "SVEA_NODE_SUMMARY "
 """Prefix of the one JSON line a node prints on shutdown (read by svea-bringup)."""
 
@@ -36,24 +40,12 @@ def print_summary(node: Node, values: dict[str, Any]) -> None:
                                     **{k: clean(v) for k, v in values.items()}}), flush=True)
 
 
-def descriptor(description: str, *, lo: float | None = None, hi: float | None = None,
-               integer: bool = False, read_only: bool = False, constraints: str = "") -> ParameterDescriptor:
-    """A ParameterDescriptor with an optional range (rcl checks scalar ranges itself;
-    array elements are checked by the node's set-parameters callback)."""
-    d = ParameterDescriptor(description=description, read_only=read_only, additional_constraints=constraints)
-    if lo is not None or hi is not None:
-        if integer:
-            d.integer_range = [IntegerRange(from_value=int(lo if lo is not None else -(2**62)),
-                                            to_value=int(hi if hi is not None else 2**62), step=0)]
-        else:
-            d.floating_point_range = [FloatingPointRange(from_value=float(lo if lo is not None else -1e300),
-                                                         to_value=float(hi if hi is not None else 1e300), step=0.0)]
-    return d
-
-
-def declare(node: Node, name: str, default: Any, description: str, **kw: Any) -> Any:
-    """Declare one parameter with a descriptor and return its (possibly overridden) value."""
-    return node.declare_parameter(name, default, descriptor(description, **kw)).value
+def wall_timer(node: Node, period_s: float, callback: Callable[[], None]) -> Any:
+    """A timer on the steady clock: housekeeping (diagnostics, flushes, gates) runs in wall
+    time also when ``use_sim_time`` puts the node's clock on ``/clock``, which stands still
+    between lockstep runs (and the EventsExecutor's timers do not follow a simulated clock)."""
+    from rclpy.clock import Clock, ClockType
+    return node.create_timer(period_s, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
 def params_dict(params: Sequence[Parameter]) -> dict[str, Any]:

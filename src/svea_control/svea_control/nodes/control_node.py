@@ -30,9 +30,10 @@ from rclpy.parameter import Parameter
 
 from svea_msgs_py import topics
 
-from .common import declare, init, spin_nodes
+from .common import EXECUTOR, init, spin_nodes
 from .impedance_controller import ImpedanceControllerNode
 from .lifecycle import autostart, bring_up
+from .schema import Param, Schema
 from .torque_controller import TorqueControllerNode
 
 JOINT_GROUP = "svea_control.joints"
@@ -61,25 +62,36 @@ def load_joint(name: str) -> type:
     return getattr(mod, cls)
 
 
+SCHEMA = Schema(
+    node="control_node", package="svea_control", executable="control_node",
+    summary="The one real-time control process: the joint (plugin `sim` or `can`) and both controllers in one "
+            "cycle. It hosts the joint node (`plant` or `hardware`), `torque_controller` and, unless impedance is "
+            "topic, `impedance_controller`, each with its own parameters, services and diagnostics (below); "
+            "this node only says which.",
+    params=(
+        Param("joint", "string", "sim", "the joint this process drives: sim (simulated plant) or can (the CAN "
+              "hardware node); plugins of the svea_control.joints entry-point group", read_only=True),
+        EXECUTOR,
+        Param("impedance", "string", "in_process", "in_process: the impedance law runs in this cycle (composed); "
+              "topic: in its own process, tau_d by topic, the newest at most the torque node's tau_d_max_age "
+              "cycles old (split)", choices=("in_process", "topic"), read_only=True),
+        Param("autostart", "bool", True, "configure and activate the hosted nodes at start-up (false: drive each "
+              "one's lifecycle services); a CAN joint is only configured: its activation runs the enable "
+              "handshake", read_only=True),
+    ),
+)
+"""The host node's parameters."""
+
+
 class ControlHost(Node):
     """The process's own node: which joint it hosts (read-only)."""
 
     def __init__(self, **kwargs: Any) -> None:
         kwargs.setdefault("namespace", topics.NAMESPACE)
         super().__init__("control_node", **kwargs)
-        self.joint = declare(self, "joint", "sim", "the joint this process drives: sim (simulated plant) or can "
-                             "(the CAN hardware node); plugins of the svea_control.joints group", read_only=True)
-        self.executor_kind = declare(self, "executor", "events", "executor: events or single", read_only=True)
-        self.impedance = declare(self, "impedance", "in_process", "in_process: the impedance law runs in this "
-                                 "cycle (composed); topic: in its own process, tau_d by topic, the newest at most "
-                                 "the torque node's tau_d_max_age cycles old (split)", read_only=True)
-        if self.impedance not in ("in_process", "topic"):
-            raise ValueError(f"impedance: expected in_process or topic, got {self.impedance!r}")
-        self.autostart = bool(declare(self, "autostart", True, "configure and activate the hosted nodes at "
-                                      "start-up (false: drive each one's lifecycle services); a CAN joint is "
-                                      "only configured: its activation runs the enable handshake",
-                                      read_only=True))
-
+        v = SCHEMA.declare(self)
+        self.joint, self.executor_kind, self.impedance = v["joint"], v["executor"], v["impedance"]
+        self.autostart = bool(v["autostart"])
 
 def main(args: Sequence[str] | None = None) -> int:
     init(args)

@@ -5,7 +5,8 @@ services, the passivity-guard state and the diagnostics."""
 from __future__ import annotations
 
 import math
-from typing import Any
+from functools import cached_property
+from typing import Any, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
@@ -15,49 +16,168 @@ from std_srvs.srv import Trigger
 from svea_msgs_py import qos, topics
 from svea_msgs_py.convert import LinkState, MessageError
 
-from ..core.config import load_controller, load_system, resolve_config
+from rclpy.parameter import Parameter
+
+from ..core.config import ControllerConfig, SystemConfig, load_controller, load_system, resolve_config
 from ..core.guard import GuardVerdict, SampledGuard
 from ..core.params import ActuatorParams, ConfigError
 from ..core.sampled import Link
 from ..timing import LatencyWindow, RateMeter
-from .common import declare, diagnostics_msg, print_summary, status
-from .lifecycle import SUCCESS, ManagedNode, bring_up, declare_autostart, lifecycle_state
+from .common import EXECUTOR, diagnostics_msg, print_summary, status, wall_timer
+from .lifecycle import AUTOSTART, LIFECYCLE_SERVICES, SUCCESS, ManagedNode, bring_up, lifecycle_state
+from .schema import Derived, Param, Schema, Service, Topic
 
 
 RESTART_JUMP_NS = 500_000_000
 """A state stamp this far behind the last answered one means the plant restarted."""
 
+class ControllerContext:
+    """What the controllers' derived defaults are computed from: the system and controller
+    files named by the parameters declared before them."""
+
+    def __init__(self, values: dict[str, Any]) -> None:
+        self.v = values
+
+    @cached_property
+    def system(self) -> SystemConfig:
+        return load_system(resolve_config(self.v["system_file"], "systems"))
+
+    @cached_property
+    def actuator(self) -> ActuatorParams:
+        v = self.v
+        return ActuatorParams.create(v["B"], v["K_j"], v["D_j"], v["tau_m_max"], n=self.system.n)
+
+    @cached_property
+    def ctl(self) -> ControllerConfig:
+        return load_controller(resolve_config(self.v["controller_file"], "controllers"), self.actuator)
+
+    @property
+    def n(self) -> int:
+        return self.system.n
+
+    @property
+    def plant(self) -> dict[str, Any]:
+        return self.system.plant or {}
+
+
+def _hardware(name: str, attr: str, description: str, unit: str, lo_open: bool) -> Param:
+    return Param(name, "double[]", Derived(f"system_file: actuator.{attr}",
+                                           lambda c: getattr(c.system.actuator, attr).tolist()),
+                 description + " (hardware)", unit=unit, lo=0.0, lo_open=lo_open, read_only=True, per_joint=True,
+                 finite=attr != "tau_m_max")
+
+
+CONTROLLER_HEAD: tuple[Param, ...] = (
+    EXECUTOR,
+    AUTOSTART,
+    Param("system_file", "string", "table2_svea", "system YAML (path or name under config/systems)",
+          read_only=True),
+    Param("controller_file", "string", "sim_svea_tc_df",
+          "controller YAML (path or name under config/controllers): defaults of the gains", read_only=True),
+    _hardware("B", "B", "motor inertia, link side", "kg m^2", True),
+    _hardware("K_j", "K_j", "joint stiffness", "Nm/rad", True),
+    _hardware("D_j", "D_j", "joint viscosity (0: SEA)", "Nm s/rad", False),
+    _hardware("tau_m_max", "tau_m_max", "motor torque limit", "Nm", True),
+)
+"""The parameters every controller declares first (files, then the hardware they give)."""
+
+
+def controller_tail(peer: str, peer_role: str, trigger_help: str, triggers: tuple[str, ...]) -> tuple[Param, ...]:
+    """The parameters every controller declares last: the guard, the peer, the wiring."""
+    return (
+        Param("allow_unsafe_gains", "bool", False, "apply gain changes that violate the passivity condition"),
+        Param("peer", "string", peer, f"{peer_role} node whose gains the passivity guard uses", read_only=True),
+        Param("trigger", "string", "topic", trigger_help, choices=triggers, read_only=True),
+        Param("joint_names", "string[]", Derived("topics.joint_names(n)", lambda c: topics.joint_names(c.n)),
+              "joint names", read_only=True, per_joint=True),
+        Param("qos_reliable", "bool", True, "reliable (true) or best-effort cyclic topics", read_only=True),
+        Param("sampled_guard", "bool", True, "also refuse gains whose sampled loop (rate_hz, guard_delay_cycles) "
+              "is unstable against a spring up to guard_K_e_max and a damper up to guard_D_e_max on the link",
+              read_only=True),
+        Param("guard_delay_cycles", "int", -1, "cycles between a state and the application of its command that "
+              "the sampled guard assumes; -1: the deployment's (0 with trigger direct, where the law answers "
+              "within the joint's cycle; 1 otherwise)", lo=-1, hi=1000, read_only=True),
+        Param("guard_K_e_max", "double", 1e4, "stiffest environment spring the sampled guard checks", unit="Nm/rad",
+              lo=0.0, hi=1e9, read_only=True),
+        Param("guard_D_e_max", "double", 10.0, "largest environment damper the sampled guard checks",
+              unit="Nm s/rad", lo=0.0, hi=1e6, read_only=True),
+        Param("link_inertia", "double", Derived("system_file: plant.M", lambda c: float(c.plant.get("M", 0.0))),
+              "link inertia (hardware)", unit="kg m^2", lo=0.0, read_only=True),
+        Param("link_damping", "double", Derived("system_file: plant.D_l", lambda c: float(c.plant.get("D_l", 0.0))),
+              "link viscous friction (hardware)", unit="Nm s/rad", lo=0.0, read_only=True),
+        Param("motor_damping", "double", Derived("system_file: plant.motor_viscous",
+                                                 lambda c: float(c.plant.get("motor_viscous", 0.0))),
+              "motor viscous friction (hardware)", unit="Nm s/rad", lo=0.0, read_only=True),
+    )
+
+
+NYQUIST = Derived("rate_hz / 2", lambda c: 0.5 * float(c.v["rate_hz"]))
+
+
+def _signal(key: str) -> Derived:
+    return Derived(f"controller_file: signal.{key}", lambda c: getattr(c.ctl.signal, key))
+
+
+def signal_params(filters: tuple[str, ...], tau_j_resolution: bool) -> tuple[Param, ...]:
+    """The Fig. 11 signal chain's parameters: rate, quantisation, the low-pass cut-offs."""
+    out = [Param("rate_hz", "double", _signal("rate_hz"), "control rate (the joint's cycle)", unit="Hz", lo=1.0,
+                 hi=20000.0, read_only=True),
+           Param("encoder_resolution", "double", _signal("encoder_resolution"), "encoder quantisation", unit="rad",
+                 lo=0.0, read_only=True)]
+    if tau_j_resolution:
+        out.append(Param("tau_j_resolution", "double", _signal("tau_j_resolution"), "torque sensor quantisation",
+                         unit="Nm", lo=0.0, read_only=True))
+    out += [Param(k, "double", Derived(f"controller_file: signal.{k}",
+                                       lambda c, k=k: float(getattr(c.ctl.signal, k) or 0.0)),
+                  f"low-pass cut-off of {k[3:]} (0: none)", unit="Hz", lo=0.0, hi=NYQUIST) for k in filters]
+    return tuple(out)
+
+
+CONTROLLER_SERVICES: tuple[Service, ...] = (
+    Service("~/enable", "std_srvs/srv/Trigger", "enable the law (integrators reset); refused unless active and "
+            "while the combined gains violate the passivity condition"),
+    Service("~/disable", "std_srvs/srv/Trigger", "zero output (safe torque off)"),
+    Service("~/reset_integrators", "std_srvs/srv/Trigger", "reset the controller states"),
+    *LIFECYCLE_SERVICES,
+)
+
+CONTROLLER_LIFECYCLE: tuple[tuple[str, str], ...] = (
+    ("configure", "nothing left to load (configs are read and checked at start)"),
+    ("activate", "enable the law (integrators reset); fails while the combined gains violate the condition"),
+    ("deactivate", "zero output, filters kept warm"),
+    ("cleanup", "stays disabled"),
+)
+
+DIAGNOSTICS_PUB = Topic(topics.DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "DIAGNOSTICS",
+                        "status, counters, gains in force, passivity margin (1 Hz)")
+
 
 class ControllerNode(ManagedNode):
     """Base of the controller nodes.
 
-    Subclasses declare their own parameters between ``__init__`` and
-    :meth:`declare_common`, set ``counts`` and ``verdict``, and implement
+    Subclasses pass their :class:`~.schema.Schema` (:data:`CONTROLLER_HEAD`, their own
+    parameters, :func:`controller_tail`), set ``counts`` and ``verdict``, and implement
     :meth:`on_enable`, :meth:`on_disable`, :meth:`on_reset`,
     :meth:`diagnostic_values` and ``_on_set_parameters``; they call
     :meth:`start_common` last.
 
     Lifecycle: built at construction (configs loaded, gains checked), so *configure*
-    has nothing left to do; *activate* enables the law (the ``~/enable`` of before),
+    has nothing left to do; *activate* enables the law (as ``~/enable`` does),
     *deactivate* disables it (zero output, filters kept warm), *cleanup* leaves it
     disabled.  While not active the node still answers every state, with zero.
     """
 
-    def __init__(self, name: str, **kwargs: Any) -> None:
+    def __init__(self, name: str, schema: Schema, **kwargs: Any) -> None:
         kwargs.setdefault("namespace", topics.NAMESPACE)
         super().__init__(name, **kwargs)
-        declare(self, "executor", "events", "executor: events or single", read_only=True)
-        self._autostart = declare_autostart(self)
+        self.schema = schema
+        ctx = self.params_context = ControllerContext({})
+        self.params = schema.declare(self, ctx, n=lambda c: c.n)
+        self._autostart = bool(self.params["autostart"])
         self.transition_error = ""
-        sys_file = declare(self, "system_file", "table2_svea", "system YAML (path or name under config/systems)",
-                           read_only=True)
-        ctl_file = declare(self, "controller_file", "sim_svea_tc_df",
-                           "controller YAML (path or name under config/controllers): defaults of the gains",
-                           read_only=True)
-        self.system = load_system(resolve_config(sys_file, "systems"))
-        self.actuator = self._declare_hardware()
+        self.system, self.actuator, self.ctl = ctx.system, ctx.actuator, ctx.ctl
         self.n = self.actuator.n
-        self.ctl = load_controller(resolve_config(ctl_file, "controllers"), self.actuator)
+        self.guard_spec = self._sampled_guard(self.params)
         self.enabled = True
         self.verdict: GuardVerdict | None = None
         self.combined_violation = False
@@ -65,56 +185,28 @@ class ControllerNode(ManagedNode):
         self.compute_time = LatencyWindow(5000)
         self.rate = RateMeter()
 
-    def _declare_hardware(self) -> ActuatorParams:
-        """The actuator of the system file as read-only parameters."""
-        a = self.system.actuator
-        vals = {}
-        for name, arr, desc in (("B", a.B, "motor inertia, link side [kg m^2]"),
-                                ("K_j", a.K_j, "joint stiffness [Nm/rad]"),
-                                ("D_j", a.D_j, "joint viscosity [Nm s/rad] (0: SEA)"),
-                                ("tau_m_max", a.tau_m_max, "motor torque limit [Nm]")):
-            vals[name] = declare(self, name, arr.tolist(), desc + " (hardware, read-only)", read_only=True)
-        return ActuatorParams.create(vals["B"], vals["K_j"], vals["D_j"], vals["tau_m_max"], n=self.system.n)
+    def values(self, override: Sequence[Parameter] = ()) -> dict[str, Any]:
+        """Every parameter in force, with ``override`` (a pending change) applied."""
+        return self.schema.values(self, override)
 
-    def declare_common(self, peer: str, peer_role: str, trigger_help: str) -> None:
-        """Parameters every controller node has."""
-        declare(self, "allow_unsafe_gains", False, "apply gain changes that violate the passivity condition")
-        declare(self, "peer", peer, f"{peer_role} node whose gains the passivity guard uses", read_only=True)
-        declare(self, "trigger", "topic", trigger_help, read_only=True)
-        declare(self, "joint_names", topics.joint_names(self.n), "joint names", read_only=True)
-        declare(self, "qos_reliable", True, "reliable (true) or best-effort cyclic topics", read_only=True)
-        self.guard_spec = self._declare_sampled_guard()
+    def check_change(self, params: Sequence[Parameter]) -> str | None:
+        """The schema's verdict on a parameter change (type, bounds, one value per joint)."""
+        return self.schema.check(params, self.n, self.params_context)
 
-    def _declare_sampled_guard(self) -> SampledGuard | None:
+    def _sampled_guard(self, v: dict[str, Any]) -> SampledGuard | None:
         """The sampled check of the passivity guard (core/sampled.py): its rate, delay,
         link and environment bound, from parameters (the link from the system file)."""
-        plant = self.system.plant or {}
-        on = declare(self, "sampled_guard", True, "also refuse gains whose sampled loop (rate_hz, "
-                     "guard_delay_cycles) is unstable against a spring up to guard_K_e_max and a damper up to "
-                     "guard_D_e_max on the link", read_only=True)
-        delay = declare(self, "guard_delay_cycles", -1, "cycles between a state and the application of its command "
-                        "that the sampled guard assumes; -1: the deployment's (0 with trigger direct, where the "
-                        "law answers within the joint's cycle; 1 otherwise)", lo=-1, hi=1000, integer=True,
-                        read_only=True)
-        K_e = declare(self, "guard_K_e_max", 1e4, "stiffest environment spring the sampled guard checks [Nm/rad]",
-                      lo=0.0, hi=1e9, read_only=True)
-        D_e = declare(self, "guard_D_e_max", 10.0, "largest environment damper the sampled guard checks [Nm s/rad]",
-                      lo=0.0, hi=1e6, read_only=True)
-        M = declare(self, "link_inertia", float(plant.get("M", 0.0)), "link inertia [kg m^2] (system file "
-                    "plant.M; hardware, read-only)", lo=0.0, read_only=True)
-        D_l = declare(self, "link_damping", float(plant.get("D_l", 0.0)), "link viscous friction [Nm s/rad] "
-                      "(system file plant.D_l; hardware, read-only)", lo=0.0, read_only=True)
-        D_m = declare(self, "motor_damping", float(plant.get("motor_viscous", 0.0)), "motor viscous friction "
-                      "[Nm s/rad] (system file plant.motor_viscous; hardware, read-only)", lo=0.0, read_only=True)
-        if not on:
+        if not v["sampled_guard"]:
             return None
-        if not M > 0.0:
+        if not v["link_inertia"] > 0.0:
             raise ConfigError("link_inertia", "the sampled guard needs the link inertia: set link_inertia (or "
                               "plant.M in the system file), or turn sampled_guard off")
+        delay = int(v["guard_delay_cycles"])
         if delay < 0:
-            delay = 0 if self.get_parameter("trigger").value == "direct" else 1
-        return SampledGuard(float(self.get_parameter("rate_hz").value), int(delay),
-                            Link(M=float(M), D_l=float(D_l), D_m=float(D_m)), float(K_e), float(D_e))
+            delay = 0 if v["trigger"] == "direct" else 1
+        return SampledGuard(float(v["rate_hz"]), delay,
+                            Link(M=float(v["link_inertia"]), D_l=float(v["link_damping"]),
+                                 D_m=float(v["motor_damping"])), float(v["guard_K_e_max"]), float(v["guard_D_e_max"]))
 
     def start_common(self) -> None:
         """Diagnostics, services and the parameter guard (after the subclass is set up)."""
@@ -123,7 +215,7 @@ class ControllerNode(ManagedNode):
         self.create_service(Trigger, topics.DISABLE, self._service(self.on_disable))
         self.create_service(Trigger, topics.RESET_INTEGRATORS, self._service(self.on_reset))
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.create_timer(1.0, self._publish_diagnostics)
+        wall_timer(self, 1.0, self._publish_diagnostics)
         self.on_disable()    # unconfigured: zero output until activated
         if self._autostart:
             bring_up(self)

@@ -50,13 +50,14 @@ from typing import Any, Callable, Sequence
 import can
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from svea_msgs_py import qos, topics
-from svea_msgs_py.convert import JointStateWriter, MessageError, TorqueCommand
+from svea_msgs_py.convert import JointStateWriter, MessageError, TorqueCommand, ns_to_stamp
 
-from ..core.config import load_system, resolve_config
+from ..core.config import SystemConfig, load_system, resolve_config
 from ..hal.bus_load import bus_load
 from ..hal.can_joint import CanJoint
 from ..hal.joint_bus import JointBus
@@ -64,8 +65,97 @@ from ..hal.profile import load_profile
 from ..rt import RealtimeError
 from ..runtime import ControlCycle, ControllerChain, Pacer
 from .command_gate import CommandGate
-from .common import declare, diagnostics_msg, main_for, print_summary, status
-from .lifecycle import FAILURE, SUCCESS, ManagedNode, autostart, declare_autostart, lifecycle_state
+from .common import EXECUTOR, diagnostics_msg, main_for, print_summary, status, wall_timer
+from .lifecycle import AUTOSTART, FAILURE, LIFECYCLE_SERVICES, SUCCESS, ManagedNode, autostart, lifecycle_state
+from .schema import Derived, Param, Schema, Service, Topic
+
+
+class HardwareContext:
+    """The system file the hardware node's derived defaults come from."""
+
+    def __init__(self, values: dict[str, Any]) -> None:
+        self.v = values
+        self._system: SystemConfig | None = None
+
+    @property
+    def system(self) -> SystemConfig:
+        if self._system is None:
+            self._system = load_system(resolve_config(self.v["system_file"], "systems"))
+        return self._system
+
+
+SCHEMA = Schema(
+    node=topics.HARDWARE, package="svea_control", executable="hardware", hosted_in="`control_node` (joint can)",
+    summary="The elastic joint over CAN (python-can), a drop-in for the plant node: the cyclic exchange of the "
+            "profile at rate_hz, the enable handshake, the command watchdog and the plausibility checks.",
+    params=(
+        EXECUTOR,
+        AUTOSTART,
+        Param("interface", "string", "socketcan", "python-can interface (socketcan; virtual and udp_multicast in "
+              "tests)", read_only=True),
+        Param("channel", "string", "can0", "CAN channel", read_only=True),
+        Param("bitrate", "int", 1000000, "bus bitrate: set on the robot PC with `ip link set can0 up type can "
+              "bitrate ...`; must equal the profile's", unit="bit/s", lo=10000, hi=8000000, read_only=True),
+        Param("profile_file", "string", "dlr_bench", "CAN profile (path or name under config/can)", read_only=True),
+        Param("system_file", "string", "table2_svea", "system YAML: the actuator limits", read_only=True),
+        Param("rate_hz", "double", 3000.0, "cycle rate (refused on SocketCAN when the profile's frames do not fit)",
+              unit="Hz", lo=1.0, hi=10000.0, read_only=True),
+        Param("mode", "string", "realtime", "realtime: paced at rate_hz; lockstep (tests, composed only): each "
+              "cycle waits for the joint's complete state, and the plant time advances only while the joint and "
+              "the hosted controllers are enabled", choices=("realtime", "lockstep"), read_only=True),
+        Param("lockstep_timeout", "double", 2.0, "lockstep: wall seconds to wait for a state before the cycle "
+              "counts it missing", unit="s", lo=0.001, hi=3600.0, read_only=True),
+        Param("duration", "double", 0.0, "lockstep: stop advancing after this plant time (0: run until stopped)",
+              unit="s", lo=0.0, read_only=True),
+        Param("rx_budget", "double", 0.6, "fraction of the period to wait for the state frames", lo=0.05, hi=0.95,
+              read_only=True),
+        Param("watchdog_cycles", "int", 0, "cycles without an acceptable command before zero torque and disable "
+              "(0: 100 ms worth)", lo=0, hi=1000000, read_only=True),
+        Param("max_command_age", "int", 2, "oldest command (in cycles) still applied", lo=0, hi=1000,
+              read_only=True),
+        Param("silent_cycles", "int", 0, "cycles without a complete state before the joint counts as dead (0: 20 ms "
+              "worth)", lo=0, hi=1000000, read_only=True),
+        Param("max_step", "double", 0.05, "largest plausible encoder step in one cycle", unit="rad", lo=1e-6,
+              read_only=True),
+        Param("tau_j_limit", "double", 0.0, "largest plausible |tau_j| (0: 3 tau_m_max)", unit="Nm", lo=0.0,
+              read_only=True),
+        Param("rt_priority", "int", 0, "SCHED_FIFO priority of the cycle thread (0: default policy)", lo=0, hi=99,
+              read_only=True),
+        Param("cpu_affinity", "int[]", [-1], "CPUs for the cycle thread ([-1]: any)", lo=-1, hi=4095,
+              read_only=True),
+        Param("min_subscribers", "int", 0, "hold the first state until joint_states has this many readers", lo=0,
+              hi=100, read_only=True),
+        Param("qos_reliable", "bool", True, "reliable (true) or best-effort cyclic topics", read_only=True),
+        Param("tau_m_max", "double", Derived("system_file: actuator.tau_m_max",
+                                             lambda c: float(c.system.actuator.tau_m_max[0])),
+              "motor torque limit: every command is clamped to it (hardware)", unit="Nm", lo=0.0, lo_open=True,
+              finite=False, read_only=True),
+        Param("joint_names", "string[]", ["joint1"], "joint names", read_only=True),
+    ),
+    publishes=(
+        Topic(topics.JOINT_STATES, "sensor_msgs/msg/JointState", "CONTROL_PUB", "q, qdot, tau_j"),
+        Topic(topics.MOTOR_STATES, "sensor_msgs/msg/JointState", "CONTROL_PUB", "theta, thetadot, tau_m applied"),
+        Topic(topics.CLOCK, "rosgraph_msgs/msg/Clock", "CLOCK", "the joint's time", "mode lockstep"),
+        Topic(topics.DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "DIAGNOSTICS",
+              "timing, bus utilisation, faults, can_* frame counters (1 Hz)"),
+    ),
+    subscribes=(
+        Topic(topics.MOTOR_TORQUE_CMD, "sensor_msgs/msg/JointState", "CONTROL", "effort tau_m"),
+    ),
+    services=(
+        Service("~/enable", "std_srvs/srv/Trigger", "run the enable handshake (activate), or re-enable after a "
+                "fault; answers with the handshake's result"),
+        Service("~/disable", "std_srvs/srv/Trigger", "disable handshake, zero torque (deactivate)"),
+        *LIFECYCLE_SERVICES,
+    ),
+    lifecycle=(
+        ("configure", "open the bus, start the cyclic exchange (zero torque, disabled)"),
+        ("activate", "run the enable handshake; fails with its reason"),
+        ("deactivate", "disable handshake, zero torque"),
+        ("cleanup", "stop the exchange, close the bus"),
+    ),
+)
+"""The hardware node's parameters, topics and services."""
 
 
 class HardwareNode(ManagedNode):
@@ -76,69 +166,23 @@ class HardwareNode(ManagedNode):
     def __init__(self, bus_factory: Callable[[str, str, int], can.BusABC] | None = None, **kwargs: Any) -> None:
         kwargs.setdefault("namespace", topics.NAMESPACE)
         super().__init__(topics.HARDWARE, **kwargs)
-        declare(self, "executor", "events", "executor: events or single", read_only=True)
-        do_autostart = declare_autostart(self)
+        ctx = HardwareContext({})
+        g = SCHEMA.declare(self, ctx)
+        do_autostart = bool(g["autostart"])
         self.transition_error = ""
-        g = {
-            "interface": declare(self, "interface", "socketcan", "python-can interface (socketcan; virtual in tests)",
-                                 read_only=True),
-            "channel": declare(self, "channel", "can0", "CAN channel", read_only=True),
-            "bitrate": declare(self, "bitrate", 1000000, "bus bitrate [bit/s]: set on the robot PC with `ip link "
-                               "set can0 up type can bitrate ...`; must equal the profile's", lo=10000, hi=8000000,
-                               integer=True, read_only=True),
-            "profile_file": declare(self, "profile_file", "dlr_bench", "CAN profile (path or name under config/can)",
-                                    read_only=True),
-            "system_file": declare(self, "system_file", "table2_svea", "system YAML: the actuator limits",
-                                   read_only=True),
-            "rate_hz": declare(self, "rate_hz", 3000.0, "cycle rate [Hz]", lo=1.0, hi=10000.0, read_only=True),
-            "mode": declare(self, "mode", "realtime", "realtime: paced at rate_hz; lockstep (tests, composed only): "
-                            "each cycle waits for the joint's complete state, and the plant time advances only "
-                            "while the joint and the hosted controllers are enabled", read_only=True),
-            "lockstep_timeout": declare(self, "lockstep_timeout", 2.0, "lockstep: wall seconds to wait for a "
-                                        "state before the cycle counts it missing", lo=0.001, read_only=True),
-            "duration": declare(self, "duration", 0.0, "lockstep: stop advancing after this plant time [s] "
-                                "(0: run until stopped)", lo=0.0, read_only=True),
-            "rx_budget": declare(self, "rx_budget", 0.6, "fraction of the period to wait for the state frames",
-                                 lo=0.05, hi=0.95, read_only=True),
-            "watchdog_cycles": declare(self, "watchdog_cycles", 0, "cycles without an acceptable command before "
-                                       "zero torque and disable (0: 100 ms worth)", lo=0, hi=1000000, integer=True,
-                                       read_only=True),
-            "max_command_age": declare(self, "max_command_age", 2, "oldest command (in cycles) still applied", lo=0,
-                                       hi=1000, integer=True, read_only=True),
-            "silent_cycles": declare(self, "silent_cycles", 0, "cycles without a complete state before the joint "
-                                     "counts as dead (0: 20 ms worth)", lo=0, hi=1000000, integer=True,
-                                     read_only=True),
-            "max_step": declare(self, "max_step", 0.05, "largest plausible encoder step in one cycle [rad]",
-                                lo=1e-6, read_only=True),
-            "tau_j_limit": declare(self, "tau_j_limit", 0.0, "largest plausible |tau_j| [Nm] (0: 3 tau_m_max)",
-                                   lo=0.0, read_only=True),
-            "rt_priority": declare(self, "rt_priority", 0, "SCHED_FIFO priority of the cycle thread (0: default)",
-                                   lo=0, hi=99, integer=True, read_only=True),
-            "cpu_affinity": declare(self, "cpu_affinity", [-1], "CPUs for the cycle thread ([-1]: any)",
-                                    read_only=True),
-            "min_subscribers": declare(self, "min_subscribers", 0, "hold the first state until joint_states has "
-                                       "this many readers", lo=0, hi=100, integer=True, read_only=True),
-            "qos_reliable": declare(self, "qos_reliable", True, "reliable (true) or best-effort cyclic topics",
-                                    read_only=True),
-        }
-        system = load_system(resolve_config(g["system_file"], "systems"))
+        system = ctx.system
         if system.n != 1:
             raise ValueError(f"system_file: the hardware node drives one joint, {g['system_file']} has {system.n}")
         self.actuator = system.actuator
         if not math.isfinite(float(self.actuator.tau_m_max[0])):
             raise ValueError(f"system_file {g['system_file']}: actuator.tau_m_max must be finite on hardware "
                              "(the motor torque limit the node clamps to)")
-        declare(self, "tau_m_max", float(self.actuator.tau_m_max[0]), "motor torque limit [Nm] (clamp; hardware "
-                "limit, read-only)", read_only=True)
-        declare(self, "joint_names", topics.joint_names(1), "joint names", read_only=True)
         self.profile = load_profile(resolve_config(g["profile_file"], "can"))
         if int(g["bitrate"]) != self.profile.bitrate:
             raise ValueError(f"bitrate {g['bitrate']} differs from the profile's {self.profile.bitrate} "
                              f"({self.profile.name})")
         self.rate_hz = float(g["rate_hz"])
         self.T = 1.0 / self.rate_hz
-        if g["mode"] not in ("realtime", "lockstep"):
-            raise ValueError(f"mode: expected realtime or lockstep, got {g['mode']!r}")
         self.lockstep = g["mode"] == "lockstep"
         if self.lockstep and self.profile.sync_frame is None:
             raise ValueError(f"mode lockstep needs a profile with a sync frame ({self.profile.name} has none)")
@@ -167,17 +211,20 @@ class HardwareNode(ManagedNode):
         self.joint: CanJoint | None = None   # the joint interface of the cycle, while configured
         self.cycle: ControlCycle | None = None
         self.counts = {"published": 0}
-        self.names = list(self.get_parameter("joint_names").value)
+        self.names = list(g["joint_names"])
         self._w_link, self._w_motor = JointStateWriter(self.names), JointStateWriter(self.names)
         q = qos.control(bool(g["qos_reliable"]))
         qp = qos.control_pub(bool(g["qos_reliable"]))
         self.pub_link = self.create_publisher(JointState, topics.JOINT_STATES, qp)
+        # lockstep: the joint's time is the stack's (use_sim_time), as the plant node publishes it
+        self.pub_clock = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK) if self.lockstep else None
+        self._clock_msg = Clock()
         self.pub_motor = self.create_publisher(JointState, topics.MOTOR_STATES, qp)
         self.create_subscription(JointState, topics.MOTOR_TORQUE_CMD, self._on_cmd, q)
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
         self.create_service(Trigger, topics.ENABLE, self._srv_enable)
         self.create_service(Trigger, topics.DISABLE, self._srv_disable)
-        self.create_timer(1.0, self._publish_diagnostics)
+        wall_timer(self, 1.0, self._publish_diagnostics)
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._cycling = threading.Event()   # set once the cyclic exchange runs (after min_subscribers)
@@ -374,6 +421,9 @@ class HardwareNode(ManagedNode):
                 g.answered_in_process(TorqueCommand(r.stamp_ns, out.tau_m), (res.command_ns - res.read_ns) * 1e-9)
             g.published(r.stamp_ns)
         ns = r.stamp_ns
+        if self.pub_clock is not None:
+            self._clock_msg.clock = ns_to_stamp(ns)
+            self.pub_clock.publish(self._clock_msg)
         self.pub_motor.publish(self._w_motor.fill(ns, r.theta, r.thetadot, r.tau_m))
         self.pub_link.publish(self._w_link.fill(ns, r.q, r.qdot, r.tau_j))
         self.counts["published"] += 1

@@ -29,40 +29,61 @@ from ..core.guard import check_gains
 from ..core.params import SignalChainParams
 from ..core.scenario import load_scenario
 from ..runtime import ImpedanceStage, SetpointSchedule, SignalFrontEnd, Tuning
-from .common import accept, declare, main_for, reject
-from .controller_base import ControllerNode
+from .common import accept, main_for, reject
+from .controller_base import (CONTROLLER_HEAD, CONTROLLER_LIFECYCLE, CONTROLLER_SERVICES, DIAGNOSTICS_PUB,
+                              ControllerNode, controller_tail, signal_params)
 from .gains_sync import PeerGains
+from .schema import Derived, Param, Schema, Topic
 
 FILTER_KEYS = ("fc_qdot", "fc_qddot")
-TUNABLE = {"stiffness", "damping", "q_d", "allow_unsafe_gains", *FILTER_KEYS}
+
+
+SCHEMA = Schema(
+    node=topics.IMPEDANCE_CONTROLLER, package="svea_control", executable="impedance_controller",
+    hosted_in="`control_node` (impedance in_process)",
+    summary="The link-side impedance law (6): per state, tau_d from K_p, K_d and q_d, stamped with the state it "
+            "answers.",
+    params=CONTROLLER_HEAD + (
+        Param("stiffness", "double[]", Derived("controller_file: impedance.K_p",
+                                               lambda c: c.ctl.impedance.K_p.tolist()),
+              "K_p of (6) per joint", unit="Nm/rad", lo=0.0, lo_open=True, per_joint=True),
+        Param("damping", "double[]", Derived("controller_file: impedance.K_d", lambda c: c.ctl.impedance.K_d.tolist()),
+              "K_d of (6) per joint", unit="Nm s/rad", lo=0.0, lo_open=True, per_joint=True),
+        Param("q_d", "double[]", Derived("zeros", lambda c: [0.0] * c.n),
+              "desired link position per joint (applies at once; within q_d_limit)", unit="rad", per_joint=True),
+        Param("scenario_file", "string", "", "optional scenario YAML: its q_d schedule is applied by this node",
+              read_only=True),
+        Param("q_d_limit", "double", math.pi, "refuse q_d set-points beyond this magnitude", unit="rad", lo=0.0,
+              read_only=True),
+        *signal_params(FILTER_KEYS, tau_j_resolution=False),
+    ) + controller_tail(topics.TORQUE_CONTROLLER, "torque",
+                        "topic: run on each joint_states message; direct: called in-process by the joint it is "
+                        "composed with", ("topic", "direct")),
+    publishes=(
+        Topic(topics.TAU_D, "sensor_msgs/msg/JointState", "CONTROL_PUB",
+              "effort tau_d, velocity d(tau_d)/dt, position q_d, stamped with the state it answers"),
+        DIAGNOSTICS_PUB,
+    ),
+    subscribes=(
+        Topic(topics.JOINT_STATES, "sensor_msgs/msg/JointState", "CONTROL", "q, qdot, tau_j", "trigger topic"),
+        Topic(topics.Q_D, "sensor_msgs/msg/JointState", "SETPOINT",
+              "timed set-points: position q_d from header.stamp on"),
+        Topic("/parameter_events", "rcl_interfaces/msg/ParameterEvent", "PARAMETER_EVENTS",
+              "the peer's torque gains, for the passivity guard"),
+    ),
+    services=CONTROLLER_SERVICES,
+    lifecycle=CONTROLLER_LIFECYCLE,
+)
+"""The impedance node's parameters, topics and services."""
 
 
 class ImpedanceControllerNode(ControllerNode):
     """The outer impedance loop node (see module docstring)."""
 
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__(topics.IMPEDANCE_CONTROLLER, **kwargs)
+        super().__init__(topics.IMPEDANCE_CONTROLLER, SCHEMA, **kwargs)
         n, ctl = self.n, self.ctl
-        declare(self, "stiffness", ctl.impedance.K_p.tolist(), "K_p of (6) per joint [Nm/rad]", constraints="each > 0")
-        declare(self, "damping", ctl.impedance.K_d.tolist(), "K_d of (6) per joint [Nm s/rad]", constraints="each > 0")
-        declare(self, "q_d", [0.0] * n, "desired link position per joint [rad] (applies at once)")
-        declare(self, "scenario_file", "", "optional scenario YAML: its q_d schedule is applied by this node",
-                read_only=True)
-        declare(self, "q_d_limit", math.pi, "refuse q_d set-points beyond this magnitude [rad]", lo=0.0,
-                read_only=True)
-        sp = ctl.signal
-        declare(self, "rate_hz", sp.rate_hz, "control rate [Hz]", lo=1.0, hi=20000.0, read_only=True)
-        declare(self, "encoder_resolution", sp.encoder_resolution, "encoder quantisation [rad]", lo=0.0,
-                read_only=True)
-        for k in FILTER_KEYS:
-            v = getattr(sp, k)
-            declare(self, k, 0.0 if v is None else float(v), f"low-pass cut-off [Hz] of {k[3:]} (0: none)",
-                    lo=0.0, hi=0.5 * sp.rate_hz)
-        self.declare_common(topics.TORQUE_CONTROLLER, "torque",
-                            "topic: run on each joint_states message; direct: called in-process by the "
-                            "plant/hardware node it is composed with")
-
-        v = self._values()
+        v = self.params
         self.impedance_law = ImpedanceController(ImpedanceGains.create(v["stiffness"], v["damping"], n=n),
                                                  make_gravity(self.system.gravity))
         self.stage = ImpedanceStage(self.impedance_law)
@@ -74,7 +95,7 @@ class ImpedanceControllerNode(ControllerNode):
         self._writer = JointStateWriter(self.names)
         self._zero = np.zeros(n)
         self.counts.update({"tau_d": 0, "rejected_q_d": 0, "setpoints": 0})
-        scen_file = self.get_parameter("scenario_file").value
+        scen_file = v["scenario_file"]
         if scen_file:
             scen = load_scenario(resolve_config(scen_file, "scenarios"), n)
             self.schedule.set_now(scen.q0)  # before its first step the scenario holds q_d = q0
@@ -100,13 +121,6 @@ class ImpedanceControllerNode(ControllerNode):
         self.get_logger().info(f"impedance law (6) ready: {self.verdict.reason}")
 
     # -- parameters ----------------------------------------------------------------------------
-    def _values(self, override: Sequence[Parameter] = ()) -> dict[str, Any]:
-        names = ("stiffness", "damping", "q_d", "q_d_limit", "rate_hz", "encoder_resolution", "allow_unsafe_gains",
-                 "peer", "joint_names", "qos_reliable", "trigger") + FILTER_KEYS
-        v = {k: self.get_parameter(k).value for k in names}
-        v.update({p.name: p.value for p in override})
-        return v
-
     @staticmethod
     def _signal(v: dict[str, Any]) -> SignalChainParams:
         return SignalChainParams(rate_hz=float(v["rate_hz"]), encoder_resolution=float(v["encoder_resolution"]),
@@ -114,9 +128,12 @@ class ImpedanceControllerNode(ControllerNode):
 
     def _on_set_parameters(self, params: Sequence[Parameter]):
         names = {p.name for p in params}
-        if not names & TUNABLE:
+        if not names & SCHEMA.tunable:
             return accept()
-        v = self._values(params)
+        why = self.check_change(params)
+        if why is not None:
+            return reject(why)
+        v = self.values(params)
         try:
             gains = ImpedanceGains.create(v["stiffness"], v["damping"], n=self.n)
             signal = self._signal(v)

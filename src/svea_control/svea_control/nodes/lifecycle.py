@@ -6,7 +6,7 @@ transitions are the services ``~/change_state`` and ``~/get_state`` that
 (its module docstring says); the rules common to all:
 
 * ``autostart: true`` (the default for a node started on its own): the node
-  configures and activates itself at start-up, as before lifecycle existed;
+  configures and activates itself at start-up;
   ``false``: it waits in *unconfigured* for a manager (``svea-bringup``,
   ``control_node`` or ``ros2 lifecycle set``);
 * only an *active* node moves the joint; *inactive* means safe torque off;
@@ -20,6 +20,8 @@ from __future__ import annotations
 from typing import Any
 
 from rclpy.lifecycle import LifecycleNode, LifecycleNodeMixin, TransitionCallbackReturn
+
+from .schema import Param, Service
 
 SUCCESS = TransitionCallbackReturn.SUCCESS
 FAILURE = TransitionCallbackReturn.FAILURE
@@ -46,11 +48,15 @@ def lifecycle_state(node: LifecycleNode) -> str:
     return node._state_machine.current_state[1]
 
 
-def declare_autostart(node: LifecycleNode) -> bool:
-    from .common import declare
-    return bool(declare(node, "autostart", True, "configure and activate at start-up (false: wait in "
-                        "unconfigured for the lifecycle services, e.g. from svea-bringup or "
-                        "`ros2 lifecycle set`)", read_only=True))
+AUTOSTART = Param("autostart", "bool", True, "configure and activate at start-up (false: wait in unconfigured "
+                  "for the lifecycle services, e.g. from svea-bringup or `ros2 lifecycle set`)", read_only=True)
+
+LIFECYCLE_SERVICES: tuple[Service, ...] = (
+    Service("~/change_state", "lifecycle_msgs/srv/ChangeState", "a lifecycle transition (`ros2 lifecycle set`)"),
+    Service("~/get_state", "lifecycle_msgs/srv/GetState", "the current lifecycle state"),
+    Service("~/get_available_transitions", "lifecycle_msgs/srv/GetAvailableTransitions",
+            "the transitions possible from the current state"),
+)
 
 
 class TransitionError(RuntimeError):

@@ -22,7 +22,7 @@ import socket
 import time
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterEvent
@@ -38,7 +38,9 @@ from svea_msgs_py import qos, topics
 from ..recording.qos_yaml import OfferedQos, offered_qos_yaml
 from ..recording.schema import ros2msg_schema, type_hash
 from ..recording.writer import McapRunWriter, RecordingError, Topic, WriterOptions
-from .common import declare, diagnostics_msg, main_for, print_summary, status
+from .common import EXECUTOR, diagnostics_msg, main_for, print_summary, status, wall_timer
+from .schema import Param, Schema
+from .schema import Topic as RecordTopic
 
 VERSION = "0.1.0"
 
@@ -59,8 +61,17 @@ STACK_TOPICS: dict[str, tuple[str, Any, QoSProfile]] = {
     topics.PASSIVITY_OBSERVER: ("sensor_msgs/msg/JointState", JointState, qos.RECORD),
     topics.DIAGNOSTICS: ("diagnostic_msgs/msg/DiagnosticArray", DiagnosticArray, qos.DIAGNOSTICS),
     "/parameter_events": ("rcl_interfaces/msg/ParameterEvent", ParameterEvent, PARAMETER_EVENTS_QOS),
-    topics.CLOCK: ("rosgraph_msgs/msg/Clock", Clock, QoSProfile(depth=1000)),
+    # best effort, as the ROS clock QoS: it matches a best-effort /clock (the plant's, a bag
+    # player's) as well as a reliable one; the depth queues a burst while the writer flushes
+    topics.CLOCK: ("rosgraph_msgs/msg/Clock", Clock, QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)),
 }
+
+
+def _qos_name(q: QoSProfile) -> str:
+    for name in ("RECORD", "SETPOINT", "DIAGNOSTICS"):
+        if q is getattr(qos, name):
+            return name
+    return "PARAMETER_EVENTS" if q is PARAMETER_EVENTS_QOS else "CLOCK_RECORD"
 
 
 CYCLIC = (topics.MOTOR_STATES, topics.TAU_D, topics.MOTOR_TORQUE_CMD)
@@ -81,35 +92,48 @@ def _offered(info: Any) -> OfferedQos:
                       avoid_ros_namespace_conventions=bool(q.avoid_ros_namespace_conventions))
 
 
+SCHEMA = Schema(
+    node=topics.RECORDER, package="svea_control", executable="recorder",
+    summary="Records the stack topics to a rosbag2-compatible MCAP file (raw CDR, flushed every flush_period, "
+            "rotated), with the run, the scenario and every node's parameters as metadata.",
+    params=(
+        Param("output", "string", "", "MCAP file, or a directory for svea_<UTC time>.mcap ('': runs/record/)",
+              read_only=True),
+        Param("topics", "string[]", list(STACK_TOPICS), "topics to record (relative to the namespace unless "
+              "absolute)", choices=tuple(STACK_TOPICS), read_only=True),
+        Param("compression", "string", "zstd", "chunk compression", choices=("zstd", "lz4", "none"), read_only=True),
+        Param("chunk_size_kb", "int", 1024, "chunk size before compression", unit="KiB", lo=1, hi=1 << 20,
+              read_only=True),
+        Param("flush_period", "double", 0.1, "close and write the open chunk this often (what a kill loses)",
+              unit="s", lo=0.001, hi=60.0, read_only=True),
+        Param("rotate_size_mb", "double", 0.0, "start a new file past this size (0: never)", unit="MB", lo=0.0,
+              read_only=True),
+        Param("rotate_duration", "double", ROTATE_DURATION_S, "start a new file after this long (0: never; the MCAP "
+              "writer keeps ~1 KB of chunk index per flush until the file closes, so this bounds the recorder's "
+              "memory)", unit="s", lo=0.0, read_only=True),
+        Param("scenario_file", "string", "", "scenario YAML stored in the file as metadata (optional)",
+              read_only=True),
+        EXECUTOR,
+    ),
+    subscribes=tuple(RecordTopic(t, typ, _qos_name(q), "recorded") for t, (typ, _, q) in STACK_TOPICS.items()),
+    publishes=(RecordTopic(topics.DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "DIAGNOSTICS",
+                           "messages written, write errors, file (1 Hz)"),),
+)
+"""The recorder's parameters and topics."""
+
+
 class RecorderNode(Node):
     """Raw subscriptions to the stack topics, written to MCAP by :class:`McapRunWriter`."""
 
     def __init__(self, **kwargs: Any) -> None:
         kwargs.setdefault("namespace", topics.NAMESPACE)
         super().__init__(topics.RECORDER, **kwargs)
-        declare(self, "output", "", "MCAP file, or a directory for svea_<UTC time>.mcap ('': runs/record/)",
-                read_only=True)
-        declare(self, "topics", list(STACK_TOPICS), "topics to record (relative to the namespace unless "
-                "absolute); each must be one of the stack topics", read_only=True)
-        declare(self, "compression", "zstd", "chunk compression: zstd, lz4 or none", read_only=True)
-        declare(self, "chunk_size_kb", 1024, "chunk size before compression [KiB]", lo=1, hi=1 << 20,
-                integer=True, read_only=True)
-        declare(self, "flush_period", 0.1, "close and write the open chunk this often [s] (what a kill loses)",
-                lo=0.001, hi=60.0, read_only=True)
-        declare(self, "rotate_size_mb", 0.0, "start a new file past this size [MB] (0: never)", lo=0.0,
-                read_only=True)
-        declare(self, "rotate_duration", ROTATE_DURATION_S, "start a new file after this many seconds (0: never; "
-                "the MCAP writer keeps ~1 KB of chunk index per flush until the file closes, so this bounds "
-                "the recorder's memory)", lo=0.0, read_only=True)
-        declare(self, "scenario_file", "", "scenario YAML stored in the file as metadata (optional)",
-                read_only=True)
-        declare(self, "executor", "events", "executor: events or single", read_only=True)
-        g = {p: self.get_parameter(p).value for p in ("output", "topics", "compression", "chunk_size_kb",
-                                                        "flush_period", "rotate_size_mb", "rotate_duration",
-                                                        "scenario_file")}
-        unknown = [t for t in g["topics"] if t not in STACK_TOPICS]
-        if unknown:
-            raise ValueError(f"topics: not stack topics: {unknown} (known: {', '.join(STACK_TOPICS)})")
+        g = SCHEMA.declare(self)
+        # log times: the node's clock under use_sim_time (lockstep: plant time from /clock), else the
+        # system clock (time.time_ns is far cheaper than a Clock.now() per message)
+        sim = bool(self.get_parameter("use_sim_time").value)
+        clock = self.get_clock()
+        self._now: Callable[[], int] = (lambda: clock.now().nanoseconds) if sim else time.time_ns
         out = Path(g["output"]) if g["output"] else default_output()
         if out.suffix != ".mcap":
             out = default_output(out)
@@ -145,13 +169,13 @@ class RecorderNode(Node):
         self._cyclic = [s for t, s in self._sub_of.items() if t in CYCLIC]
         self._gate_t0 = time.monotonic()
         self._matched_at: float | None = None
-        self._gate = self.create_timer(0.02, self._open_gate) if self._gated else None
+        self._gate = wall_timer(self, 0.02, self._open_gate) if self._gated else None
         self._snapshotted: set[str] = set()
         self._pending: set[str] = set()
         self._param_clients: dict[str, tuple[Any, Any]] = {}
-        self.create_timer(0.5, self._snapshot_parameters)
+        wall_timer(self, 0.5, self._snapshot_parameters)
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
-        self.create_timer(1.0, self._publish_diagnostics)
+        wall_timer(self, 1.0, self._publish_diagnostics)
         self.get_logger().info(f"recording {len(self._subs)} topics to {out}" if self.writer else
                                f"NOT recording: {self.error}")
 
@@ -251,7 +275,7 @@ class RecorderNode(Node):
                     infos = self.get_publishers_info_by_topic(name)
                     w.add_topic(Topic(name, type_name, offered_qos_yaml([_offered(i) for i in infos])))
                     registered = True
-                w.write(name, data, time.time_ns())
+                w.write(name, data, self._now())
                 self.counts["messages"] += 1
             except RecordingError as exc:
                 self._fail(exc)

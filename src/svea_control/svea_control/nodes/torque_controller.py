@@ -25,20 +25,20 @@ from sensor_msgs.msg import JointState
 from svea_msgs_py import qos, topics
 from svea_msgs_py.convert import DesiredTorque, JointStateWriter, LinkState, MessageError, MotorState, TorqueCommand
 
-from ..core import ConfigError, ImpedanceGains, make_gravity, make_torque_controller
+from ..core import TORQUE_LAWS, ConfigError, ImpedanceGains, make_gravity, make_torque_controller
 from ..core.config import torque_from_params, torque_to_params
 from ..core.guard import check_gains
 from ..core.observer import REACTIONS, ObserverParams, PassivityObserver
 from ..core.params import SignalChainParams
 from ..runtime import ExternalTauD, SignalFrontEnd, TorqueStage, Tuning
 from ..timing import LatencyWindow
-from .common import accept, declare, main_for, reject
-from .controller_base import ControllerNode
+from .common import accept, main_for, reject
+from .controller_base import (CONTROLLER_HEAD, CONTROLLER_LIFECYCLE, CONTROLLER_SERVICES, DIAGNOSTICS_PUB,
+                              ControllerNode, controller_tail, signal_params)
 from .gains_sync import IMPEDANCE_PARAM_KEYS, PeerGains
+from .schema import Derived, Param, Schema, Topic
 
 FILTER_KEYS = ("fc_qdot", "fc_qddot", "fc_thetadot", "fc_tau_j_dot")
-TUNABLE = set(("sigma", "L_d", "L_p", "L_i", "P_w", "I_w", "load_comp", "allow_unsafe_gains", "passivity_reaction")
-              + FILTER_KEYS)
 
 
 def _fc(v: float) -> float | None:
@@ -52,54 +52,85 @@ def signal_from_params(v: dict[str, Any]) -> SignalChainParams:
                              **{k: _fc(float(v[k])) for k in FILTER_KEYS})
 
 
+def _tp(key: str) -> Derived:
+    return Derived(f"controller_file: torque.{key}", lambda c: torque_to_params(c.ctl.torque)[key])
+
+
+def _tau_d_limit(c: Any) -> float:
+    tm = c.actuator.tau_m_max
+    return float(10.0 * np.max(tm)) if np.all(np.isfinite(tm)) else 1e6
+
+
+SCHEMA = Schema(
+    node=topics.TORQUE_CONTROLLER, package="svea_control", executable="torque_controller",
+    hosted_in="`control_node` (trigger direct or split)",
+    summary="The inner joint-torque loop: per state, the Fig. 11 signal chain and one step of the torque law; "
+            "publishes the motor torque command stamped with the state it answers.",
+    params=CONTROLLER_HEAD + (
+        Param("law", "string", _tp("law"), "torque law", choices=TORQUE_LAWS, read_only=True),
+        Param("sigma", "double[]", _tp("sigma"), "tuning parameter per joint, rules (46)/(47); empty: use the "
+              "explicit L gains", lo=0.0, lo_open=True, per_joint=True, allow_empty=True),
+        Param("L_d", "double[]", _tp("L_d"), "D gain of (12) per joint; used when sigma is empty", lo=0.0,
+              per_joint=True),
+        Param("L_p", "double[]", _tp("L_p"), "P gain of (12)/(18)/(44) per joint; used when sigma is empty",
+              lo=0.0, per_joint=True),
+        Param("L_i", "double[]", _tp("L_i"), "I gain of (12)/(18) per joint; used when sigma is empty", lo=0.0,
+              per_joint=True),
+        Param("P_w", "double[]", _tp("P_w"), "velocity servo P gain (43)/(37) per joint (TC-VS, also with sigma)",
+              lo=0.0, per_joint=True),
+        Param("I_w", "double[]", _tp("I_w"), "velocity servo I gain (43)/(37) per joint; used when sigma is empty",
+              lo=0.0, per_joint=True),
+        Param("load_comp", "double", _tp("load_comp"), "B*qddot compensation factor (never over-compensate, IV-C)",
+              lo=0.0, hi=1.0),
+        Param("gravity_ff", "bool", _tp("gravity_ff"), "tau_g feed-forward terms of (10)/(16)/(44)", read_only=True),
+        *signal_params(FILTER_KEYS, tau_j_resolution=True),
+        Param("tau_d_max_age", "int", 0, "use a tau_d at most this many cycles older than the state (0: only the "
+              "one answering it)", lo=0, hi=1000, read_only=True),
+        Param("tau_d_limit", "double", Derived("10 max(tau_m_max), or 1e6", _tau_d_limit),
+              "refuse tau_d messages beyond this magnitude", unit="Nm", lo=0.0, read_only=True),
+        Param("passivity_reaction", "string", "warn", "what the passivity observer does when the actuator creates "
+              "more energy than passivity_tolerance (warn: an event on /diagnostics; damp: dissipate the excess "
+              "with a damping up to passivity_damp_max; stop: safe torque off)", choices=REACTIONS),
+        Param("passivity_tolerance", "double", 0.02, "energy the actuator may release beyond what the impedance "
+              "stores before the observer reacts (its own storage: motor, controller states)", unit="J", lo=0.0,
+              hi=1e6, read_only=True),
+        Param("passivity_damp_max", "double", 20.0, "largest damping the damp reaction adds", unit="Nm s/rad",
+              lo=0.0, hi=1e6, read_only=True),
+        Param("observer_publish_every", "int", 10, "publish passivity_observer every this many cycles", lo=1,
+              hi=100000, read_only=True),
+    ) + controller_tail(topics.IMPEDANCE_CONTROLLER, "impedance",
+                        "topic: run when state and tau_d messages are in; direct: called in-process by the "
+                        "joint it is composed with; split: called in-process, tau_d by topic",
+                        ("topic", "direct", "split")),
+    publishes=(
+        Topic(topics.MOTOR_TORQUE_CMD, "sensor_msgs/msg/JointState", "CONTROL_PUB",
+              "effort tau_m, stamped with the state it answers"),
+        Topic(topics.PASSIVITY_OBSERVER, "sensor_msgs/msg/JointState", "CONTROL_PUB",
+              "position G, velocity the excess [J], effort the added damping", "every observer_publish_every cycles"),
+        DIAGNOSTICS_PUB,
+    ),
+    subscribes=(
+        Topic(topics.JOINT_STATES, "sensor_msgs/msg/JointState", "CONTROL", "q, qdot, tau_j", "trigger topic"),
+        Topic(topics.MOTOR_STATES, "sensor_msgs/msg/JointState", "CONTROL", "theta, thetadot",
+              "trigger topic, TC-VS laws"),
+        Topic(topics.TAU_D, "sensor_msgs/msg/JointState", "CONTROL", "tau_d, its derivative, q_d",
+              "trigger topic or split"),
+        Topic("/parameter_events", "rcl_interfaces/msg/ParameterEvent", "PARAMETER_EVENTS",
+              "the peer's stiffness and damping, for the passivity guard"),
+    ),
+    services=CONTROLLER_SERVICES,
+    lifecycle=CONTROLLER_LIFECYCLE,
+)
+"""The torque node's parameters, topics and services."""
+
+
 class TorqueControllerNode(ControllerNode):
     """The inner torque loop node (see module docstring)."""
 
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__(topics.TORQUE_CONTROLLER, **kwargs)
+        super().__init__(topics.TORQUE_CONTROLLER, SCHEMA, **kwargs)
         n, ctl = self.n, self.ctl
-        tp = torque_to_params(ctl.torque)
-        declare(self, "law", tp["law"], "torque law: sea_tc_df, svea_tc_df, svea_tc_vs, sea_tc_vs", read_only=True)
-        declare(self, "sigma", tp["sigma"] or Parameter.Type.DOUBLE_ARRAY, "tuning parameter per joint, rules (46)/(47); "
-                "empty: use the explicit L gains", constraints="each > 0")
-        for k, d in (("L_d", "D gain of (12)"), ("L_p", "P gain of (12)/(18)/(44)"), ("L_i", "I gain of (12)/(18)"),
-                     ("P_w", "velocity servo P gain (43)/(37)"), ("I_w", "velocity servo I gain (43)/(37)")):
-            declare(self, k, tp[k], d + " per joint; used when sigma is empty (P_w also with sigma for TC-VS)",
-                    constraints="each >= 0")
-        declare(self, "load_comp", tp["load_comp"], "B*qddot compensation factor (never over-compensate, IV-C)",
-                lo=0.0, hi=1.0)
-        declare(self, "gravity_ff", tp["gravity_ff"], "tau_g feed-forward terms of (10)/(16)/(44)", read_only=True)
-        sp = ctl.signal
-        declare(self, "rate_hz", sp.rate_hz, "control rate [Hz] (the plant/hardware cycle)", lo=1.0, hi=20000.0,
-                read_only=True)
-        declare(self, "encoder_resolution", sp.encoder_resolution, "encoder quantisation [rad]", lo=0.0,
-                read_only=True)
-        declare(self, "tau_j_resolution", sp.tau_j_resolution, "torque sensor quantisation [Nm]", lo=0.0,
-                read_only=True)
-        for k in FILTER_KEYS:
-            v = getattr(sp, k)
-            declare(self, k, 0.0 if v is None else float(v), f"low-pass cut-off [Hz] of {k[3:]} (0: none)",
-                    lo=0.0, hi=0.5 * sp.rate_hz)
-        declare(self, "tau_d_max_age", 0, "use a tau_d at most this many cycles older than the state "
-                "(0: only the one answering it)", lo=0, hi=1000, integer=True, read_only=True)
-        declare(self, "tau_d_limit", float(10.0 * np.max(self.actuator.tau_m_max)) if np.all(
-            np.isfinite(self.actuator.tau_m_max)) else 1e6, "refuse tau_d messages beyond this magnitude [Nm]",
-            lo=0.0, read_only=True)
-        declare(self, "passivity_reaction", "warn", "what the passivity observer does when the actuator creates "
-                "more energy than passivity_tolerance: " + ", ".join(REACTIONS) + " (warn: an event on /diagnostics; "
-                "damp: dissipate the excess with a damping up to passivity_damp_max; stop: safe torque off)")
-        declare(self, "passivity_tolerance", 0.02, "energy [J] the actuator may release beyond what the impedance "
-                "stores before the observer reacts (its own storage: motor, controller states)", lo=0.0, hi=1e6,
-                read_only=True)
-        declare(self, "passivity_damp_max", 20.0, "largest damping [Nm s/rad] the damp reaction adds", lo=0.0,
-                hi=1e6, read_only=True)
-        declare(self, "observer_publish_every", 10, "publish passivity_observer every this many cycles", lo=1,
-                hi=100000, integer=True, read_only=True)
-        self.declare_common(topics.IMPEDANCE_CONTROLLER, "impedance",
-                            "topic: run when state and tau_d messages are in; direct: called in-process by the "
-                            "plant/hardware node it is composed with; split: called in-process, tau_d by topic")
-
-        vals = self._values()
+        vals = self.params
         self.gains = torque_from_params(vals, self.actuator)
         self.signal = signal_from_params(vals)
         gravity = make_gravity(self.system.gravity)
@@ -145,8 +176,6 @@ class TorqueControllerNode(ControllerNode):
         self._obs_writer = JointStateWriter(self.names)
         self._obs_every = int(vals["observer_publish_every"])
         self.tau_d_ext = ExternalTauD(n, self.signal.rate_hz, self.tau_d_max_age)   # split: the cycle reads it
-        if vals["trigger"] not in ("topic", "direct", "split"):
-            raise ConfigError("trigger", f"expected topic, direct or split, got {vals['trigger']!r}")
         if vals["trigger"] == "topic":
             self.create_subscription(JointState, topics.JOINT_STATES, self._on_state, q)
             if self.needs_motor:
@@ -157,15 +186,6 @@ class TorqueControllerNode(ControllerNode):
         self.get_logger().info(f"{self.gains.law} ready: {self.verdict.reason}")
 
     # -- parameters ------------------------------------------------------------------------
-    def _values(self, override: Sequence[Parameter] = ()) -> dict[str, Any]:
-        names = ("law", "sigma", "L_d", "L_p", "L_i", "P_w", "I_w", "load_comp", "gravity_ff", "rate_hz",
-                 "encoder_resolution", "tau_j_resolution", "allow_unsafe_gains", "tau_d_max_age", "peer",
-                 "joint_names", "qos_reliable", "tau_d_limit", "trigger", "passivity_reaction", "passivity_tolerance",
-                 "passivity_damp_max", "observer_publish_every") + FILTER_KEYS
-        v = {k: self.get_parameter(k).value for k in names}
-        v.update({p.name: p.value for p in override})
-        return v
-
     @staticmethod
     def _observer_params(v: dict[str, Any]) -> ObserverParams:
         return ObserverParams(reaction=str(v["passivity_reaction"]), tol_abs=float(v["passivity_tolerance"]),
@@ -173,9 +193,12 @@ class TorqueControllerNode(ControllerNode):
 
     def _on_set_parameters(self, params: Sequence[Parameter]):
         names = {p.name for p in params}
-        if not names & TUNABLE:
+        if not names & SCHEMA.tunable:
             return accept()
-        v = self._values(params)
+        why = self.check_change(params)
+        if why is not None:
+            return reject(why)
+        v = self.values(params)
         try:
             obs_params = self._observer_params(v)
         except ConfigError as exc:

@@ -8,12 +8,11 @@ every node applies each event on the cycle whose stamp reaches it.  With
 the driver first sees the loop closed (states and commands flowing); it exits
 after the scenario's duration has passed in plant time.
 
-    svea-scenario --scenario main            (any node graph on this ROS domain)
+    scenario_driver --scenario main          (any node graph on this ROS domain)
 """
 
 from __future__ import annotations
 
-import argparse
 import sys
 from typing import Any, Sequence
 
@@ -24,9 +23,37 @@ from sensor_msgs.msg import JointState
 from svea_msgs_py import qos, topics
 from svea_msgs_py.convert import TimedSetpoint, plant_time_ns, stamp_to_ns
 
+from ..argtypes import finite, int_in, parse_args, parser
 from ..core.config import resolve_config
 from ..core.scenario import Scenario, load_scenario
-from ..nodes.common import declare, init, spin_nodes
+from ..nodes.common import init, spin_nodes
+from ..nodes.schema import Param, Schema, Topic
+
+
+SCHEMA = Schema(
+    node=topics.SCENARIO_DRIVER, package="svea_control", executable="scenario_driver",
+    summary="Plays a scenario: publishes its q_d and tau_ext set-points, stamped in plant time, once the loop "
+            "is closed (or at a fixed offset).",
+    params=(
+        Param("scenario_file", "string", "main", "scenario YAML (path or name under config/scenarios)",
+              read_only=True),
+        Param("joints", "int", 1, "number of joints", lo=1, hi=64, read_only=True),
+        Param("offset", "double", -1.0, "plant time at which the scenario starts (< 0: auto, after the loop closes)",
+              unit="s", read_only=True),
+        Param("lead", "double", 0.5, "auto offset: time between seeing the loop closed and the start", unit="s",
+              lo=0.0, read_only=True),
+    ),
+    publishes=(
+        Topic(topics.Q_D, "sensor_msgs/msg/JointState", "SETPOINT", "timed q_d set-points"),
+        Topic(topics.TAU_EXT, "sensor_msgs/msg/JointState", "SETPOINT", "timed external torques"),
+    ),
+    subscribes=(
+        Topic(topics.JOINT_STATES, "sensor_msgs/msg/JointState", "CONTROL", "the plant time"),
+        Topic(topics.MOTOR_TORQUE_CMD, "sensor_msgs/msg/JointState", "CONTROL", "that the loop is closed"),
+        Topic(topics.DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "DIAGNOSTICS", "the joint's state"),
+    ),
+)
+"""The scenario driver's parameters and topics."""
 
 
 class ScenarioDriver(Node):
@@ -37,20 +64,14 @@ class ScenarioDriver(Node):
             for :meth:`arm` as well (a bring-up that first enables the hardware)."""
         kwargs.setdefault("namespace", topics.NAMESPACE)
         super().__init__(topics.SCENARIO_DRIVER, **kwargs)
-        f = declare(self, "scenario_file", "main", "scenario YAML (path or name under config/scenarios)",
-                    read_only=True)
-        declare(self, "joints", 1, "number of joints", lo=1, hi=64, integer=True, read_only=True)
-        declare(self, "offset", -1.0, "plant time [s] at which the scenario starts (< 0: auto, after the loop "
-                "closes)", read_only=True)
-        declare(self, "lead", 0.5, "auto offset: seconds between seeing the loop closed and the start", lo=0.0,
-                read_only=True)
-        n = int(self.get_parameter("joints").value)
+        v = SCHEMA.declare(self)
+        f, n = v["scenario_file"], int(v["joints"])
         self.scenario = scenario or load_scenario(resolve_config(f, "scenarios"), n)
         self.n = self.scenario.q0.size
         self.names = topics.joint_names(self.n)
-        off = float(self.get_parameter("offset").value)
+        off = float(v["offset"])
         self.t0_ns: int | None = None if off < 0 else int(round(off * 1e9))
-        self.lead_ns = int(round(float(self.get_parameter("lead").value) * 1e9))
+        self.lead_ns = int(round(float(v["lead"]) * 1e9))
         self.pub_qd = self.create_publisher(JointState, topics.Q_D, qos.SETPOINT)
         self.pub_ext = self.create_publisher(JointState, topics.TAU_EXT, qos.SETPOINT)
         q = qos.control(True)
@@ -108,12 +129,17 @@ class ScenarioDriver(Node):
 def main(args: Sequence[str] | None = None) -> int:
     argv = list(sys.argv if args is None else args)
     if "--ros-args" not in argv:
-        p = argparse.ArgumentParser(prog="svea-scenario", description=__doc__.split("\n\n")[0])
-        p.add_argument("--scenario", default="main")
-        p.add_argument("--joints", type=int, default=1)
-        p.add_argument("--offset", type=float, default=-1.0)
-        p.add_argument("--lead", type=float, default=0.5)
-        a = p.parse_args(argv[1:])
+        p = parser("scenario_driver", __doc__.split("\n\n")[0],
+                   examples=("scenario_driver --scenario main",
+                             "scenario_driver --ros-args -p scenario_file:=main -r __ns:=/svea"),
+                   exit_codes="0 the scenario was played (or SIGINT/SIGTERM); 2 bad input")
+        p.add_argument("--scenario", default="main", help="scenario YAML (path or name under config/scenarios)")
+        p.add_argument("--joints", type=int_in(1, 64), default=1, help="number of joints")
+        p.add_argument("--offset", type=finite, default=-1.0,
+                       help="plant time [s] at which the scenario starts (< 0: after the loop closes)")
+        p.add_argument("--lead", type=finite, default=0.5, help="auto offset: seconds between the closed loop and "
+                       "the start")
+        a = parse_args(p, argv[1:])
         argv = [argv[0], "--ros-args", "-p", f"scenario_file:={a.scenario}", "-p", f"joints:={a.joints}",
                 "-p", f"offset:={a.offset}", "-p", f"lead:={a.lead}"]
     init(argv)

@@ -8,13 +8,12 @@ impedance, steps, bounces, port energy / passivity, saturation, loop timing).
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 from typing import Any, Sequence
 
-from svea_control.cli.argtypes import parse_args, positive
+from svea_control.argtypes import parse_args, parser, positive
 from svea_control.recording.reader import RunFileError
 
 from .report import analyze, markdown, plots, public
@@ -40,7 +39,14 @@ def _compare_md(a: dict[str, Any], b: dict[str, Any]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="svea-analyze", description=__doc__.split("\n\n")[0])
+    p = parser("svea-analyze", __doc__.split("\n\n")[0],
+               examples=("svea-analyze runs/demo/graph/run.mcap --plots DIR --report report.md --json metrics.json",
+                         "svea-analyze run.mcap run_001.mcap run_002.mcap",
+                         "svea-analyze --compare a.mcap b.mcap",
+                         "svea-analyze run.mcap --replay --controller sim_sea_tc_df_kd20",
+                         "svea-analyze run.mcap --strict"),
+               exit_codes="0 done; 1 with --strict, when the run is not stable after its collision or the "
+                          "actuator created energy (not passive); 2 bad input (unreadable file, bad option)")
     p.add_argument("files", nargs="*", help="one recording (or the parts of a rotated one, in order)")
     p.add_argument("--compare", nargs=2, metavar=("A", "B"), help="two recordings side by side")
     p.add_argument("--json", help="write the metrics as JSON here")
@@ -51,6 +57,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--sigma", type=positive, help="replay: the tuning parameter sigma instead of the recorded")
     p.add_argument("--K-d", dest="K_d", type=positive, help="replay: the impedance damping K_d instead")
     p.add_argument("--K-p", dest="K_p", type=positive, help="replay: the impedance stiffness K_p instead")
+    p.add_argument("--strict", action="store_true", help="exit 1 when the run is not stable or not passive")
     a = parse_args(p, argv)
     try:
         if a.compare:
@@ -97,7 +104,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         except OSError as exc:
             print(f"svea-analyze: error: {flag}: cannot write {path}: {exc.strerror or exc}", file=sys.stderr)
             return 2
+    if a.strict:
+        failed = [f for f, r in ((Path(k).name, v) for k, v in (out.items() if a.compare else [("run", out)]))
+                  if not verdict_ok(r)]
+        if failed:
+            print(f"svea-analyze: not stable or not passive: {', '.join(failed)} (--strict)", file=sys.stderr)
+            return 1
     return 0
+
+
+def verdict_ok(res: dict[str, Any]) -> bool:
+    """What ``--strict`` requires of a run: stable after its collision (when it has one) and
+    no energy created by the actuator."""
+    stable = res.get("collision", {}).get("stable", True)
+    return bool(stable) and bool(res["energy"]["passive"])
 
 
 if __name__ == "__main__":

@@ -24,7 +24,8 @@ from sensor_msgs.msg import JointState
 
 from svea_control.core.config import load_system, resolve_config
 from svea_control.core.scenario import cycle_stamp_ns, load_scenario
-from svea_control.nodes.common import declare, init, spin_nodes
+from svea_control.nodes.common import init, spin_nodes
+from svea_control.nodes.schema import Param, Schema, Topic
 from svea_control.nodes.control_node import DIRECT, SPLIT
 from svea_control.nodes.hardware import HardwareNode
 from svea_control.nodes.impedance_controller import ImpedanceControllerNode
@@ -39,6 +40,34 @@ from ..plant import PlantParams
 from ..virtual_joint import FaultInjection, VirtualJoint
 
 
+ERROR_FRAMES = ("", "bus_off", "error_passive", "restarted")
+
+SCHEMA = Schema(
+    node="virtual_joint", package="svea_sim", executable="hardware_sim",
+    summary="The device side of a CAN profile, backed by the plant, in the hardware_sim process: it answers the "
+            "hardware node's frames as the joint module would, with fault injection settable at runtime.",
+    params=(
+        Param("q0", "double", 0.0, "initial link position (at rest)", unit="rad", read_only=True),
+        Param("encoder_resolution", "double", 0.0, "encoder quantisation (before the frame's own)", unit="rad",
+              lo=0.0, read_only=True),
+        Param("scenario_file", "string", "", "optional scenario YAML: its tau_ext schedule (as the plant node "
+              "applies it)", read_only=True),
+        Param("silent", "bool", False, "fault injection: stop answering"),
+        Param("fault", "bool", False, "fault injection: raise the device fault"),
+        Param("drop_rate", "double", 0.0, "fault injection: fraction of state frames dropped", lo=0.0, hi=1.0),
+        Param("wrong_dlc_rate", "double", 0.0, "fault injection: fraction of state frames sent one byte short",
+              lo=0.0, hi=1.0),
+        Param("unknown_id_rate", "double", 0.0, "fault injection: per cycle, chance of a frame with an unknown ID",
+              lo=0.0, hi=1.0),
+        Param("error_frame", "string", "", "fault injection: send this error frame once", choices=ERROR_FRAMES),
+        Param("rt_priority", "int", 0, "SCHED_FIFO priority of the joint's thread (0: default)", lo=0, hi=99,
+              read_only=True),
+    ),
+    subscribes=(Topic(topics.TAU_EXT, "sensor_msgs/msg/JointState", "SETPOINT", "timed external torque"),),
+)
+"""The virtual joint node's parameters."""
+
+
 class VirtualJointNode(Node):
     """The device side (see the module docstring)."""
 
@@ -46,11 +75,8 @@ class VirtualJointNode(Node):
                  **kwargs: Any) -> None:
         kwargs.setdefault("namespace", topics.NAMESPACE)
         super().__init__("virtual_joint", **kwargs)
-        q0 = declare(self, "q0", 0.0, "initial link position [rad] (at rest)", read_only=True)
-        res = declare(self, "encoder_resolution", 0.0, "encoder quantisation [rad] (before the frame's own)",
-                      lo=0.0, read_only=True)
-        scen_file = declare(self, "scenario_file", "", "optional scenario YAML: its tau_ext schedule (as the "
-                            "plant node applies it)", read_only=True)
+        v = SCHEMA.declare(self)
+        q0, res, scen_file = v["q0"], v["encoder_resolution"], v["scenario_file"]
         sys_file = hardware.get_parameter("system_file").value
         system = load_system(resolve_config(sys_file, "systems"))
         self.rate_hz = hardware.rate_hz
@@ -62,13 +88,8 @@ class VirtualJointNode(Node):
                                   self.rate_hz, q0=float(q0), faults=FaultInjection(), encoder_resolution=float(res),
                                   lockstep=hardware.lockstep)
         # fault injection, settable at runtime (ros2 param set /svea/virtual_joint silent true)
-        for name, default, desc in (("silent", False, "stop answering"), ("fault", False, "raise the device fault"),
-                                    ("drop_rate", 0.0, "fraction of state frames dropped"),
-                                    ("wrong_dlc_rate", 0.0, "fraction of state frames sent one byte short"),
-                                    ("unknown_id_rate", 0.0, "per cycle, chance of a frame with an unknown ID"),
-                                    ("error_frame", "", "send this error frame once: bus_off, error_passive, "
-                                     "restarted")):
-            declare(self, name, default, f"fault injection: {desc}")
+        for name in ("silent", "fault", "drop_rate", "wrong_dlc_rate", "unknown_id_rate", "error_frame"):
+            setattr(self.joint.faults, name, v[name])
         self.add_on_set_parameters_callback(self._on_params)
         self._events: list[tuple[int, int, float]] = []
         self._n = 0
@@ -79,8 +100,7 @@ class VirtualJointNode(Node):
                 bisect.insort(self._events, (int(ns), self._n, float(val[0])))
         self.joint.tau_ext_at = self._tau_ext_at
         self.create_subscription(JointState, topics.TAU_EXT, self._on_tau_ext, qos.SETPOINT)
-        prio = int(declare(self, "rt_priority", 0, "SCHED_FIFO priority of the joint's thread (0: default)", lo=0,
-                           hi=99, integer=True, read_only=True))
+        prio = int(v["rt_priority"])
         if device_bus is None:
             self.joint.start(lambda: self._realtime(prio))
         else:
@@ -100,11 +120,9 @@ class VirtualJointNode(Node):
     def _on_params(self, params):
         from rcl_interfaces.msg import SetParametersResult
         f = self.joint.faults
-        for p in params:
-            if p.name == "error_frame" and p.value not in ("", "bus_off", "error_passive", "restarted"):
-                return SetParametersResult(successful=False, reason=f"error_frame: unknown {p.value!r}")
-            if p.name in ("drop_rate", "wrong_dlc_rate", "unknown_id_rate") and not 0.0 <= p.value <= 1.0:
-                return SetParametersResult(successful=False, reason=f"{p.name}: must be in [0, 1]")
+        why = SCHEMA.check(params)
+        if why is not None:
+            return SetParametersResult(successful=False, reason=why)
         with self.joint.lock:
             for p in params:
                 if hasattr(f, p.name):

@@ -40,17 +40,19 @@ from typing import Any, Sequence
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from svea_control.core import ConfigError, make_gravity
+from svea_control.core import make_gravity
 from svea_control.core.config import resolve_config, system_from_dict
 from svea_control.core.config import load_yaml
-from svea_control.nodes.common import declare, diagnostics_msg, main_for, print_summary, status
+from svea_control.nodes.common import EXECUTOR, diagnostics_msg, main_for, print_summary, status, wall_timer
 from svea_control.nodes.command_gate import CommandGate
-from svea_control.nodes.lifecycle import SUCCESS, ManagedNode, bring_up, declare_autostart, lifecycle_state
+from svea_control.nodes.lifecycle import AUTOSTART, LIFECYCLE_SERVICES, SUCCESS, ManagedNode, bring_up, lifecycle_state
+from svea_control.nodes.schema import Derived, Param, Schema, Service, Topic
 from svea_control.rt import RealtimeError
 from svea_control.runtime import ChainOutput, ControlCycle, ControllerChain, JointReading, Pacer
 from svea_msgs_py import qos, topics
@@ -94,6 +96,103 @@ def _as_param(v: Any) -> Any:
     return v
 
 
+class PlantContext:
+    """The system file the plant's derived defaults come from."""
+
+    def __init__(self, values: dict[str, Any]) -> None:
+        self.v = values
+        self._raw: dict[str, Any] | None = None
+
+    @property
+    def raw(self) -> dict[str, Any]:
+        if self._raw is None:
+            self._raw = load_yaml(resolve_config(self.v["system_file"], "systems"))
+        return self._raw
+
+    @property
+    def n(self) -> int:
+        return int(self.raw.get("joints", 1))
+
+
+SYSTEM_SECTIONS = ("actuator", "plant", "gravity")
+
+SCHEMA = Schema(
+    node=topics.PLANT, package="svea_sim", executable="plant", hosted_in="`control_node` (joint sim)",
+    summary="The simulated plant (3)-(5) behind the joint interface: publishes the states each cycle and applies "
+            "the newest acceptable command (watchdog, command age). Every key of the system file's actuator, "
+            "plant and gravity sections is also a read-only parameter (`plant.M`, `actuator.K_j`, ...).",
+    params=(
+        EXECUTOR,
+        AUTOSTART,
+        Param("system_file", "string", "table2_svea", "system YAML (path or name under config/systems)",
+              read_only=True),
+        Param("mode", "string", "lockstep", "lockstep: advance when the command comes, publish /clock; "
+              "realtime: paced at rate_hz", choices=MODES, read_only=True),
+        Param("rate_hz", "double", 3000.0, "cycle rate", unit="Hz", lo=1.0, hi=20000.0, read_only=True),
+        Param("substeps", "int", 0, "RK4 sub-steps per cycle (0: from the plant's fastest time scale)", lo=0,
+              hi=1000, read_only=True),
+        Param("encoder_resolution", "double", 0.0, "encoder quantisation of the published positions", unit="rad",
+              lo=0.0, read_only=True),
+        Param("tau_j_resolution", "double", 0.0, "quantisation of the published joint torque", unit="Nm", lo=0.0,
+              read_only=True),
+        Param("q0", "double[]", Derived("zeros", lambda c: [0.0] * c.n), "initial link position (at rest)",
+              unit="rad", per_joint=True, read_only=True),
+        Param("duration", "double", 0.0, "stop advancing after this plant time (0: run until stopped)", unit="s",
+              lo=0.0, read_only=True),
+        Param("scenario_file", "string", "", "optional scenario YAML: its tau_ext schedule is applied by the plant",
+              read_only=True),
+        Param("watchdog_cycles", "int", 0, "cycles without an acceptable command before safe torque off (0: 100 ms "
+              "worth at rate_hz)", lo=0, hi=1000000, read_only=True),
+        Param("max_command_age", "int", 2, "oldest command (in cycles) still applied", lo=0, hi=1000,
+              read_only=True),
+        Param("lockstep_timeout", "double", 2.0, "lockstep: wall seconds to wait for a command before the "
+              "watchdog trips", unit="s", lo=0.001, hi=3600.0, read_only=True),
+        Param("spin_margin_us", "double", 150.0, "realtime: busy-wait at most this long before each tick",
+              unit="us", lo=0.0, hi=1e6, read_only=True),
+        Param("integrate_on_answer", "bool", True, "realtime: integrate the period as soon as the command "
+              "answering the newest state arrives (false: at the tick, before publishing)", read_only=True),
+        Param("rt_priority", "int", 0, "SCHED_FIFO priority of the cycle thread (0: default policy)", lo=0, hi=99,
+              read_only=True),
+        Param("cpu_affinity", "int[]", [-1], "CPUs for the cycle thread ([-1]: any)", lo=-1, hi=4095,
+              read_only=True),
+        Param("trigger", "string", "topic", "topic: commands arrive on motor_torque_cmd; direct: the controllers "
+              "composed in this process are called in the cycle", choices=("topic", "direct"), read_only=True),
+        Param("min_subscribers", "int", 0, "hold the first state until joint_states has this many readers", lo=0,
+              hi=100, read_only=True),
+        Param("publish_every", "int", 1, "composed (control_node): publish the cyclic topics every Nth cycle "
+              "(1: every cycle, for full-rate recording)", lo=1, hi=1000, read_only=True),
+        Param("joint_names", "string[]", Derived("topics.joint_names(n)", lambda c: topics.joint_names(c.n)),
+              "joint names", per_joint=True, read_only=True),
+        Param("qos_reliable", "bool", True, "reliable (true) or best-effort cyclic topics", read_only=True),
+    ),
+    publishes=(
+        Topic(topics.JOINT_STATES, "sensor_msgs/msg/JointState", "CONTROL_PUB", "q, qdot, tau_j"),
+        Topic(topics.MOTOR_STATES, "sensor_msgs/msg/JointState", "CONTROL_PUB",
+              "theta, thetadot, tau_m applied over the previous period"),
+        Topic(topics.CLOCK, "rosgraph_msgs/msg/Clock", "CLOCK", "plant time", "mode lockstep"),
+        Topic(topics.DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "DIAGNOSTICS",
+              "timing (late, missing, jitter, stalls), command counters, watchdog (1 Hz)"),
+    ),
+    subscribes=(
+        Topic(topics.MOTOR_TORQUE_CMD, "sensor_msgs/msg/JointState", "CONTROL", "effort tau_m", "trigger topic"),
+        Topic(topics.TAU_EXT, "sensor_msgs/msg/JointState", "SETPOINT",
+              "timed external torque: effort from header.stamp on"),
+    ),
+    services=(
+        Service("~/enable", "std_srvs/srv/Trigger", "clear safe torque off (only while active)"),
+        Service("~/disable", "std_srvs/srv/Trigger", "safe torque off"),
+        *LIFECYCLE_SERVICES,
+    ),
+    lifecycle=(
+        ("configure", "nothing to open"),
+        ("activate", "start the cycle; on a later activation: clear safe torque off"),
+        ("deactivate", "safe torque off, plant time runs on"),
+        ("cleanup", "stop the cycle"),
+    ),
+)
+"""The plant node's parameters, topics and services."""
+
+
 class PlantNode(ManagedNode):
     """The simulated plant (see module docstring).
 
@@ -107,64 +206,19 @@ class PlantNode(ManagedNode):
     def __init__(self, **kwargs: Any) -> None:
         kwargs.setdefault("namespace", topics.NAMESPACE)
         super().__init__(topics.PLANT, **kwargs)
-        declare(self, "executor", "events", "executor: events or single", read_only=True)
-        autostart = declare_autostart(self)
-        sys_file = declare(self, "system_file", "table2_svea", "system YAML (path or name under config/systems)",
-                           read_only=True)
-        raw = load_yaml(resolve_config(sys_file, "systems"))
-        n = int(raw.get("joints", 1))
+        ctx = PlantContext({})
+        g = SCHEMA.declare(self, ctx, n=lambda c: c.n)
+        autostart, sys_file, raw, n = bool(g["autostart"]), g["system_file"], ctx.raw, ctx.n
         flat: dict[str, Any] = {}
-        for sec in ("actuator", "plant", "gravity"):
+        for sec in SYSTEM_SECTIONS:
             _flatten(f"{sec}.", dict(raw.get(sec, {}) or {}), flat)
         vals = {}
-        for k, v in flat.items():
-            vals[k] = declare(self, k, _as_param(v), f"{k} from {sys_file} (physical plant, read-only)",
-                              read_only=True)
+        for k, v in flat.items():   # named by the system file: documented as a group in SCHEMA
+            vals[k] = self.declare_parameter(k, _as_param(v), ParameterDescriptor(
+                description=f"{k} from {sys_file} (physical plant, read-only)", read_only=True)).value
         system = system_from_dict({"joints": n, **_nest(vals)})
         self.n, self.actuator = n, system.actuator
         self.plant = FJRPlant(system.actuator, PlantParams.from_dict(system.plant, n), make_gravity(system.gravity))
-        declare(self, "mode", "lockstep", "lockstep or realtime", read_only=True)
-        declare(self, "rate_hz", 3000.0, "cycle rate [Hz]", lo=1.0, hi=20000.0, read_only=True)
-        declare(self, "substeps", 0, "RK4 sub-steps per cycle (0: from the plant's fastest time scale)",
-                lo=0, hi=1000, integer=True, read_only=True)
-        declare(self, "encoder_resolution", 0.0, "encoder quantisation of the published positions [rad]", lo=0.0,
-                read_only=True)
-        declare(self, "tau_j_resolution", 0.0, "quantisation of the published joint torque [Nm]", lo=0.0,
-                read_only=True)
-        declare(self, "q0", [0.0] * n, "initial link position [rad] (at rest)", read_only=True)
-        declare(self, "duration", 0.0, "stop advancing after this plant time [s] (0: run until stopped)", lo=0.0,
-                read_only=True)
-        declare(self, "scenario_file", "", "optional scenario YAML: its tau_ext schedule is applied by the plant",
-                read_only=True)
-        declare(self, "watchdog_cycles", 0, "cycles without an acceptable command before safe torque off "
-                "(0: 100 ms worth at rate_hz)", lo=0, hi=1000000, integer=True, read_only=True)
-        declare(self, "max_command_age", 2, "oldest command (in cycles) still applied", lo=0, hi=1000,
-                integer=True, read_only=True)
-        declare(self, "lockstep_timeout", 2.0, "lockstep: wall seconds to wait for a command before the "
-                "watchdog trips", lo=0.001, read_only=True)
-        declare(self, "spin_margin_us", 150.0, "realtime: busy-wait this long before each tick [us]", lo=0.0,
-                read_only=True)
-        declare(self, "integrate_on_answer", True, "realtime: integrate the period as soon as the command "
-                "answering the newest state arrives (false: at the tick, before publishing)", read_only=True)
-        declare(self, "rt_priority", 0, "SCHED_FIFO priority of the cycle thread (0: default policy)", lo=0,
-                hi=99, integer=True, read_only=True)
-        declare(self, "cpu_affinity", [-1], "CPUs for the cycle thread ([-1]: any)", read_only=True)
-        declare(self, "trigger", "topic", "topic: commands arrive on motor_torque_cmd; direct: the controllers "
-                "composed in this process are called in the cycle (see attach)", read_only=True)
-        declare(self, "min_subscribers", 0, "hold the first state until joint_states has this many readers",
-                lo=0, hi=100, integer=True, read_only=True)
-        declare(self, "publish_every", 1, "composed (control_node): publish the cyclic topics every Nth cycle "
-                "(1: every cycle, for full-rate recording)", lo=1, hi=1000, integer=True, read_only=True)
-        declare(self, "joint_names", topics.joint_names(n), "joint names", read_only=True)
-        declare(self, "qos_reliable", True, "reliable (true) or best-effort cyclic topics", read_only=True)
-        g = {k: self.get_parameter(k).value for k in (
-            "mode", "rate_hz", "substeps", "encoder_resolution", "tau_j_resolution", "q0", "duration",
-            "scenario_file", "watchdog_cycles", "max_command_age", "lockstep_timeout", "spin_margin_us",
-            "joint_names", "qos_reliable", "min_subscribers")}
-        if g["mode"] not in MODES:
-            raise ConfigError("mode", f"expected one of {', '.join(MODES)}, got {g['mode']!r}")
-        if len(g["q0"]) != n:
-            raise ConfigError("q0", f"expected {n} values, got {len(g['q0'])}")
         self.mode = g["mode"]
         self.rate_hz = float(g["rate_hz"])
         self.T = 1.0 / self.rate_hz
@@ -175,10 +229,10 @@ class PlantNode(ManagedNode):
         self.max_age = int(g["max_command_age"])
         self.lockstep_timeout = float(g["lockstep_timeout"])
         self.spin_margin = float(g["spin_margin_us"]) * 1e-6
-        self.integrate_on_answer = bool(self.get_parameter("integrate_on_answer").value)
-        self.publish_every = int(self.get_parameter("publish_every").value)
-        self.rt_priority = int(self.get_parameter("rt_priority").value)
-        self.cpu_affinity = [int(c) for c in self.get_parameter("cpu_affinity").value if int(c) >= 0]
+        self.integrate_on_answer = bool(g["integrate_on_answer"])
+        self.publish_every = int(g["publish_every"])
+        self.rt_priority = int(g["rt_priority"])
+        self.cpu_affinity = [int(c) for c in g["cpu_affinity"] if int(c) >= 0]
         self.names = list(g["joint_names"])
         self._w_link, self._w_motor = JointStateWriter(self.names), JointStateWriter(self.names)
         self._tau_ext_events: list[tuple[int, int, np.ndarray]] = []
@@ -205,14 +259,14 @@ class PlantNode(ManagedNode):
         qp = qos.control_pub(bool(g["qos_reliable"]))
         self.pub_link = self.create_publisher(JointState, topics.JOINT_STATES, qp)
         self.pub_motor = self.create_publisher(JointState, topics.MOTOR_STATES, qp)
-        self.pub_clock = self.create_publisher(Clock, topics.CLOCK, 10) if self.mode == "lockstep" else None
-        if self.get_parameter("trigger").value == "topic":  # direct: commands come from attach()ed calls
+        self.pub_clock = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK) if self.mode == "lockstep" else None
+        if g["trigger"] == "topic":  # direct: commands come from attach()ed calls
             self.create_subscription(JointState, topics.MOTOR_TORQUE_CMD, self._on_cmd, q)
         self.create_subscription(JointState, topics.TAU_EXT, self._on_tau_ext, qos.SETPOINT)
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
         self.create_service(Trigger, topics.ENABLE, self._srv_enable)
         self.create_service(Trigger, topics.DISABLE, self._srv_disable)
-        self.create_timer(1.0, self._publish_diagnostics)
+        wall_timer(self, 1.0, self._publish_diagnostics)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._answer = threading.Event()    # realtime: the command answering the newest state is in
@@ -220,7 +274,7 @@ class PlantNode(ManagedNode):
         self.min_subscribers = int(g["min_subscribers"])
         self._direct: tuple[Any, Any] | None = None
         self.pacer: Pacer | None = None
-        self._direct_trigger = self.get_parameter("trigger").value == "direct"
+        self._direct_trigger = g["trigger"] == "direct"
         self.transition_error = ""
         self.sto = True                     # inactive until activated: zero torque
         self.get_logger().info(f"plant ready: {self.mode} at {self.rate_hz:g} Hz, {self.substeps} RK4 sub-steps")
