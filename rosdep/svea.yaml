@@ -13,3 +13,7 @@ python3-rosbags-pip:
   ubuntu:
     pip:
       packages: [rosbags]
+python3-cantools-pip:
+  ubuntu:
+    pip:
+      packages: [cantools]

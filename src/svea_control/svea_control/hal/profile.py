@@ -208,11 +208,84 @@ def _expect(src: str, where: str, ref: str, v: Any, frames: dict[str, FrameSpec]
     return Expectation(fr, fl, int(_num(src, where, v, integer=True)))
 
 
-def profile_from_dict(d: Mapping[str, Any], source: str = "<profile>") -> CanProfile:
-    """Validate a profile mapping (see the module docstring)."""
+DBC_LAYOUT_KEYS = ("id", "dlc", "extended")
+DBC_FIELD_OVERRIDES = ("scale", "offset", "unit")
+
+
+def _dbc_type(src: str, where: str, sig: Any) -> tuple[int, str, str]:
+    """(start byte, type, byte order) of a cantools signal the codec can carry: byte-aligned
+    8/16/32-bit integers or 32-bit floats."""
+    order = "little" if sig.byte_order == "little_endian" else "big"
+    if sig.is_float:
+        if sig.length != 32:
+            raise _err(src, where, f"float signals must be 32 bits, got {sig.length}")
+        t = "float32"
+    else:
+        if sig.length not in (8, 16, 32):
+            raise _err(src, where, f"signals must be 8, 16 or 32 bits, got {sig.length}")
+        t = f"{'' if sig.is_signed else 'u'}int{sig.length}"
+    # cantools' start: the LSB for little endian, the MSB (DBC sawtooth numbering) for big endian
+    if (order == "little" and sig.start % 8) or (order == "big" and sig.start % 8 != 7):
+        raise _err(src, where, f"signals must start on a byte boundary, got start bit {sig.start} ({order} endian)")
+    return sig.start // 8, t, order
+
+
+def frames_from_dbc(path: Path, frames: Mapping[str, Any], src: str) -> dict[str, dict[str, Any]]:
+    """The YAML frame entries with their layout filled in from the DBC at ``path``."""
+    try:
+        import cantools
+        db = cantools.database.load_file(str(path), database_format="dbc", strict=True)
+    except OSError as exc:
+        raise _err(src, "dbc", f"{path}: {exc.strerror}") from exc
+    except Exception as exc:  # noqa: BLE001 - cantools raises its own parse errors
+        raise _err(src, "dbc", f"{path}: not a valid DBC file: {exc}") from exc
+    out: dict[str, dict[str, Any]] = {}
+    for name, fd in frames.items():
+        where = f"frame {name}"
+        if not isinstance(fd, Mapping):
+            raise _err(src, where, "expected a mapping")
+        given = [k for k in DBC_LAYOUT_KEYS if k in fd]
+        if given:
+            raise _err(src, where, f"{', '.join(given)} come from the DBC file; remove them here")
+        try:
+            msg = db.get_message_by_name(name)
+        except KeyError:
+            raise _err(src, where, f"no message {name!r} in {path.name}") from None
+        overrides = fd.get("fields") or {}
+        if not isinstance(overrides, Mapping):
+            raise _err(src, where + ".fields", "expected a mapping of signal name -> overrides")
+        signals = {sig.name: sig for sig in msg.signals}
+        for fname, ov in overrides.items():
+            if fname not in signals:
+                raise _err(src, f"{where}, field {fname}", f"no signal {fname!r} in DBC message {name}")
+            bad = set(ov or {}) - set(DBC_FIELD_OVERRIDES)
+            if bad:
+                raise _err(src, f"{where}, field {fname}", f"only {', '.join(DBC_FIELD_OVERRIDES)} may be set "
+                                                          f"here (the layout comes from the DBC), got {sorted(bad)}")
+        fields = {}
+        for sig in msg.signals:
+            start, t, order = _dbc_type(src, f"{where}, signal {sig.name}", sig)
+            fields[sig.name] = {"start": start, "type": t, "byte_order": order, "scale": float(sig.scale),
+                                "offset": float(sig.offset), "unit": sig.unit or "",
+                                **(overrides.get(sig.name) or {})}
+        out[name] = {**{k: v for k, v in fd.items() if k != "fields"}, "id": int(msg.frame_id),
+                     "dlc": int(msg.length), "extended": bool(msg.is_extended_frame), "fields": fields}
+    return out
+
+
+def profile_from_dict(d: Mapping[str, Any], source: str = "<profile>", base: Path | None = None) -> CanProfile:
+    """Validate a profile mapping (see the module docstring); ``base``: the folder a
+    ``dbc`` file name is relative to."""
     src = source
     if not isinstance(d, Mapping):
         raise _err(src, "profile", "expected a mapping")
+    if "dbc" in d:
+        if not isinstance(d["dbc"], str) or not d["dbc"]:
+            raise _err(src, "dbc", f"expected a file name, got {d['dbc']!r}")
+        if not isinstance(d.get("frames"), Mapping) or not d["frames"]:
+            raise _err(src, "frames", "expected a non-empty mapping of frame name -> frame")
+        dbc = Path(d["dbc"]) if base is None else base / d["dbc"]
+        d = {**{k: v for k, v in d.items() if k != "dbc"}, "frames": frames_from_dbc(dbc, d["frames"], src)}
     for key in ("name", "frames"):
         if key not in d:
             raise _err(src, "profile", f"missing {key!r}")
@@ -310,4 +383,4 @@ def load_profile(path: str | Path) -> CanProfile:
         raise ProfileError(f"{p}: {exc.strerror}") from exc
     except yaml.YAMLError as exc:
         raise ProfileError(f"{p}: not valid YAML: {exc}") from exc
-    return profile_from_dict(d, str(p))
+    return profile_from_dict(d, str(p), base=p.parent)
