@@ -29,6 +29,10 @@ CHILD = textwrap.dedent("""
         def destroy_node(self):
             if HANG == "destroy":
                 time.sleep(60)
+            if HANG == "gil":        # a C call that blocks holding the GIL (as a DDS teardown can)
+                import ctypes
+                print("holding the GIL", flush=True)
+                ctypes.PyDLL(None).sleep(60)
             return super().destroy_node()
 
     common.init(["child"])
@@ -55,3 +59,32 @@ def test_a_hung_teardown_ends_the_process(hang, code, phase, ros_env):
     else:
         assert f"shutdown: {phase} did not return within 1 s" in p.stderr, p.stderr
         assert took < 30.0     # not the 60 s the hang would take
+
+
+def test_a_teardown_hung_with_the_gil_held_still_ends_the_process(ros_env):
+    """The Python timer cannot run while the GIL is held; faulthandler's C watchdog ends the
+    process (exit 1) and prints where every thread was. The test removes the child's
+    shared-memory segments, as the bring-up does for a process it had to end hard."""
+    from svea_control.dds_shm import remove_orphans, segments_of
+    t0 = time.monotonic()
+    p = subprocess.Popen([sys.executable, "-c", CHILD, "gil"], env=ros_env, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    segs: set = set()
+    try:
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() < deadline and p.poll() is None:
+            segs |= segments_of(p.pid)
+            time.sleep(0.1)
+            if segs:
+                break
+        out, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+        remove_orphans(segs)
+    took = time.monotonic() - t0
+    assert p.returncode == 1, (p.returncode, out, err)
+    assert "holding the GIL" in out
+    assert "Timeout" in err and "destroy_node" in err, err      # faulthandler's dump names the frame
+    assert took < 30.0

@@ -173,6 +173,9 @@ def _drain(ex: Any, never: Future, nodes: Sequence[Node]) -> None:
 
 TEARDOWN_S = 5.0
 """Longest a node process may take to end after it was asked to stop."""
+BACKSTOP_S = 2.0
+"""After TEARDOWN_S, how much longer a hang that holds the GIL may last before the C-level
+watchdog ends the process."""
 
 
 class Teardown:
@@ -182,11 +185,17 @@ class Teardown:
     completed (only the DDS teardown hung), 1 when a ``close()`` itself hung."""
 
     def __init__(self, limit: float | None = None) -> None:
+        import faulthandler
+
         limit = TEARDOWN_S if limit is None else limit
         self.phase, self.closed = "close()", False
         self._timer = threading.Timer(limit, self._expired, args=(limit,))
         self._timer.daemon = True
         self._timer.start()
+        # the backstop for a hang with the GIL held (a DDS call that blocks inside the C
+        # extension starves the timer thread above): faulthandler's watchdog is a C thread;
+        # it prints every thread's stack and ends the process with exit code 1
+        faulthandler.dump_traceback_later(limit + BACKSTOP_S, exit=True)
 
     def _expired(self, limit: float) -> None:
         import os
@@ -200,7 +209,10 @@ class Teardown:
         os._exit(0 if self.closed else 1)
 
     def done(self) -> None:
+        import faulthandler
+
         self._timer.cancel()
+        faulthandler.cancel_dump_traceback_later()
 
 
 def main_for(node_factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
