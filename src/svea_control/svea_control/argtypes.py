@@ -86,29 +86,28 @@ def plain(doc: str) -> str:
     return text.replace("``", "")
 
 
+def _epilog(examples: Sequence[str], exit_codes: str) -> str | None:
+    parts = []
+    if examples:
+        parts.append("examples:\n" + "\n".join(f"  {e}" for e in examples))
+    if exit_codes:
+        parts.append("exit codes: " + exit_codes)
+    return "\n\n".join(parts) or None
+
+
 def parser(prog: str, description: str, *, examples: Sequence[str] = (), exit_codes: str = "",
            **kw) -> argparse.ArgumentParser:
     """An ArgumentParser with the svea conventions: defaults shown, reST markup removed,
     examples and exit codes in the epilog."""
-    epilog = []
-    if examples:
-        epilog.append("examples:\n" + "\n".join(f"  {e}" for e in examples))
-    if exit_codes:
-        epilog.append("exit codes: " + exit_codes)
-    return argparse.ArgumentParser(prog=prog, description=plain(description), epilog="\n\n".join(epilog) or None,
+    return argparse.ArgumentParser(prog=prog, description=plain(description), epilog=_epilog(examples, exit_codes),
                                    formatter_class=HelpFormatter, **kw)
 
 
 def subparser(sub: argparse._SubParsersAction, name: str, help: str, *, examples: Sequence[str] = (),
               exit_codes: str = "", **kw) -> argparse.ArgumentParser:
     """A sub-command parser with the same conventions."""
-    epilog = []
-    if examples:
-        epilog.append("examples:\n" + "\n".join(f"  {e}" for e in examples))
-    if exit_codes:
-        epilog.append("exit codes: " + exit_codes)
     return sub.add_parser(name, help=help, description=plain(kw.pop("description", help)),
-                          epilog="\n\n".join(epilog) or None, formatter_class=HelpFormatter, **kw)
+                          epilog=_epilog(examples, exit_codes), formatter_class=HelpFormatter, **kw)
 
 
 EXIT_CODES = "0 done; 2 bad input (the message names the option or file)"

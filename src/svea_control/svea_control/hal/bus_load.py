@@ -20,6 +20,7 @@ import sys
 from dataclasses import dataclass
 from typing import Sequence
 
+from ..argtypes import parse_args, parser
 from .profile import CanProfile, FrameSpec, ProfileError, load_profile
 
 
@@ -86,8 +87,6 @@ def bus_load(profile: CanProfile) -> BusLoad:
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m svea_control.hal.bus_load PROFILE --rate HZ``: the bus load of a cycle."""
     from ..core.config import ConfigError, resolve_config
-
-    from ..argtypes import parse_args, parser
 
     ap = parser("python -m svea_control.hal.bus_load",
                 "Per-cycle CAN traffic of a profile (worst-case bit stuffing) and the highest rate it allows.",

@@ -3,6 +3,7 @@ until SIGINT/SIGTERM with a clean exit code, diagnostics."""
 
 from __future__ import annotations
 
+import faulthandler
 import math
 import signal
 import sys
@@ -185,8 +186,6 @@ class Teardown:
     completed (only the DDS teardown hung), 1 when a ``close()`` itself hung."""
 
     def __init__(self, limit: float | None = None) -> None:
-        import faulthandler
-
         limit = TEARDOWN_S if limit is None else limit
         self.phase, self.closed = "close()", False
         self._timer = threading.Timer(limit, self._expired, args=(limit,))
@@ -209,8 +208,6 @@ class Teardown:
         os._exit(0 if self.closed else 1)
 
     def done(self) -> None:
-        import faulthandler
-
         self._timer.cancel()
         faulthandler.cancel_dump_traceback_later()
 

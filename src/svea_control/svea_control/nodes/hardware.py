@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import math
 import threading
+from functools import cached_property
 import time
 from typing import Any, Callable, Sequence
 
@@ -75,13 +76,10 @@ class HardwareContext:
 
     def __init__(self, values: dict[str, Any]) -> None:
         self.v = values
-        self._system: SystemConfig | None = None
 
-    @property
+    @cached_property
     def system(self) -> SystemConfig:
-        if self._system is None:
-            self._system = load_system(resolve_config(self.v["system_file"], "systems"))
-        return self._system
+        return load_system(resolve_config(self.v["system_file"], "systems"))
 
 
 SCHEMA = Schema(

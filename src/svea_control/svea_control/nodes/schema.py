@@ -207,12 +207,8 @@ class Schema:
         for p in self.params:
             default = p.default.fn(ctx) if isinstance(p.default, Derived) else p.default
             if p.is_array and isinstance(default, (list, tuple)) and len(default) == 0:
-                default = _ARRAY_TYPES(Parameter)[p.type]
-            param = node.declare_parameter(p.name, default, self.descriptor(p, ctx))
-            try:
-                value = param.value
-            except Exception:  # noqa: BLE001 - rclpy raises for a parameter declared by type only
-                value = None
+                default = Parameter.Type[_ARRAY_TYPE_NAMES[p.type]]   # rclpy cannot type an empty list
+            value = node.declare_parameter(p.name, default, self.descriptor(p, ctx)).value
             if value is None and p.is_array:
                 value = []
             values[p.name] = value
@@ -265,9 +261,8 @@ class Schema:
         return None
 
 
-def _ARRAY_TYPES(Parameter: Any) -> dict[str, Any]:
-    return {"bool[]": Parameter.Type.BOOL_ARRAY, "int[]": Parameter.Type.INTEGER_ARRAY,
-            "double[]": Parameter.Type.DOUBLE_ARRAY, "string[]": Parameter.Type.STRING_ARRAY}
+_ARRAY_TYPE_NAMES = {"bool[]": "BOOL_ARRAY", "int[]": "INTEGER_ARRAY", "double[]": "DOUBLE_ARRAY",
+                     "string[]": "STRING_ARRAY"}
 
 
 def _fmt(x: Any) -> str:

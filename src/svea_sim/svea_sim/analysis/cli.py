@@ -105,8 +105,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"svea-analyze: error: {flag}: cannot write {path}: {exc.strerror or exc}", file=sys.stderr)
             return 2
     if a.strict:
-        failed = [f for f, r in ((Path(k).name, v) for k, v in (out.items() if a.compare else [("run", out)]))
-                  if not verdict_ok(r)]
+        runs = out if a.compare else {"run": out}
+        failed = [k for k, r in runs.items() if not verdict_ok(r)]
         if failed:
             print(f"svea-analyze: not stable or not passive: {', '.join(failed)} (--strict)", file=sys.stderr)
             return 1

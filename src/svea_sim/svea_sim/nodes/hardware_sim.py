@@ -88,8 +88,9 @@ class VirtualJointNode(Node):
                                   self.rate_hz, q0=float(q0), faults=FaultInjection(), encoder_resolution=float(res),
                                   lockstep=hardware.lockstep)
         # fault injection, settable at runtime (ros2 param set /svea/virtual_joint silent true)
-        for name in ("silent", "fault", "drop_rate", "wrong_dlc_rate", "unknown_id_rate", "error_frame"):
-            setattr(self.joint.faults, name, v[name])
+        for name in SCHEMA.names:
+            if hasattr(self.joint.faults, name):
+                setattr(self.joint.faults, name, v[name])
         self.add_on_set_parameters_callback(self._on_params)
         self._events: list[tuple[int, int, float]] = []
         self._n = 0

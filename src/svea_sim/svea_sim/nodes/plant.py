@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import bisect
 import threading
+from functools import cached_property
 import time
 from typing import Any, Sequence
 
@@ -101,13 +102,10 @@ class PlantContext:
 
     def __init__(self, values: dict[str, Any]) -> None:
         self.v = values
-        self._raw: dict[str, Any] | None = None
 
-    @property
+    @cached_property
     def raw(self) -> dict[str, Any]:
-        if self._raw is None:
-            self._raw = load_yaml(resolve_config(self.v["system_file"], "systems"))
-        return self._raw
+        return load_yaml(resolve_config(self.v["system_file"], "systems"))
 
     @property
     def n(self) -> int:
