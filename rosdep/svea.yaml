@@ -17,6 +17,10 @@ python3-cantools-pip:
   ubuntu:
     pip:
       packages: [cantools]
+python3-canopen-pip:
+  ubuntu:
+    pip:
+      packages: [canopen]
 python3-yourdfpy-pip:
   ubuntu:
     pip:

@@ -391,3 +391,38 @@ def test_main_scenario_through_the_hardware_graph_matches_the_plant_node(domain,
     for name, (_, r) in runs.items():
         if name not in starved_in:
             assert np.allclose(r["q"][:n][push, 0], -0.1, atol=0.02), (name, r["q"][:n][push, 0][::25])
+
+
+def test_cia402_drive_is_brought_up_and_its_faults_latch(domain, procs, ros, tmp_path):
+    """The cia402_cst profile: the hardware node brings the virtual CiA 402 drive up over
+    SDO before its first cycle; ~/enable walks the 402 state machine; an over-current EMCY
+    and a lost heartbeat are faults with zero torque, cleared by ~/reset and ~/enable."""
+    g = Graph(procs, ros, tmp_path, "hardware", {"hardware": {"profile_file": "cia402_cst"}})
+    g.wait_cycles(50)
+    d = ros.wait_diag(HW, lambda d: "cia402" in d, timeout=20.0)
+    assert str(d["cia402"]).startswith("CiA 402 drive up in") and "mode 10" in d["cia402"], d
+    res = call(ros, f"{HW}/enable")
+    assert res.success, res.message
+    g.send_setpoint(0)
+    g.wait_k(g.last_k() + 100)
+    assert max(abs(m.effort[0]) for _, m in ros.snapshot(g.motor)) > 1.0
+    # over-current: the drive's EMCY is the fault, the drive in FAULT, zero torque
+    set_param(ros, "/svea/virtual_joint", "overcurrent", True)
+    d = ros.wait_diag(HW, lambda d: "EMCY 0x2310" in str(d.get("fault", "")), timeout=10.0)
+    assert d["enabled"] is False and d["emcy"] == 1
+    k = g.last_k()
+    g.wait_k(k + 50)
+    assert all(m.effort[0] == 0.0 for _, m in ros.snapshot(g.motor) if k_of(m) > k + 5)
+    set_param(ros, "/svea/virtual_joint", "overcurrent", False)
+    res = call(ros, f"{HW}/reset")
+    assert res.success and res.message == "reset: fault reset; disabled (call ~/enable)", res.message
+    d = ros.wait_diag(HW, lambda d: not d.get("fault"), timeout=10.0)
+    assert d["enabled"] is False
+    assert call(ros, f"{HW}/enable").success
+    # a lost heartbeat (the PDOs go on): fault by the profile's 300 ms
+    set_param(ros, "/svea/virtual_joint", "heartbeat_loss", True)
+    d = ros.wait_diag(HW, lambda d: "no heartbeat" in str(d.get("fault", "")), timeout=10.0)
+    assert d["enabled"] is False
+    assert all(p.alive() for p in procs.procs), procs.describe()
+    codes = procs.stop()
+    assert all(c == 0 for c in codes.values()), (codes, procs.describe())

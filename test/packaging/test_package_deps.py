@@ -21,10 +21,11 @@ PY_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "can": "python3-can
            "mcap_ros2": "python3-mcap-ros2-support-pip", "rosbags": "python3-rosbags-pip",
            "matplotlib": "python3-matplotlib", "scipy": "python3-scipy", "pytest": "python3-pytest",
            "hypothesis": "python3-hypothesis", "cantools": "python3-cantools-pip",
+           "canopen": "python3-canopen-pip",
            "yourdfpy": "python3-yourdfpy-pip", "lxml": "python3-lxml"}
 #: keys defined by the project's rosdep file (not in rosdistro)
 PROJECT_KEYS = {"python3-mcap-pip", "python3-mcap-ros2-support-pip", "python3-rosbags-pip", "python3-cantools-pip",
-                "python3-yourdfpy-pip"}
+                "python3-canopen-pip", "python3-yourdfpy-pip"}
 
 
 def imports(files) -> set[str]:

@@ -53,6 +53,7 @@ CLOCK = "/clock"
 # services (relative to the node: ~/enable)
 ENABLE = "~/enable"                        # std_srvs/Trigger
 DISABLE = "~/disable"                      # std_srvs/Trigger: safe torque off
+RESET = "~/reset"                          # std_srvs/Trigger: clear a latched drive fault (CiA 402 fault reset)
 RESET_INTEGRATORS = "~/reset_integrators"  # std_srvs/Trigger
 
 

@@ -45,6 +45,8 @@ class FaultInjection:
     silent: bool = False          # stop answering (no state, no heartbeat)
     fault: bool = False           # raise the profile's fault indication and drop the torque
     error_passive_esi: bool = False   # flag its CAN FD frames error passive (ESI), as a node past 127 errors
+    heartbeat_loss: bool = False  # stop the heartbeat, keep answering
+    overcurrent: bool = False     # CiA 402 drive: EMCY 0x2310 (over-current) and FAULT at the next sync
     seed: int = 0
 
 
@@ -245,7 +247,7 @@ class VirtualJoint:
                 self._on_sync()
 
     def heartbeat(self) -> None:
-        if self.faults.silent:
+        if self.faults.silent or self.faults.heartbeat_loss:
             return
         now = self.clock()
         for fr in self.profile.sent_by("device"):
@@ -273,6 +275,15 @@ class VirtualJoint:
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=2.0)
+
+
+def make_virtual_joint(bus: can.BusABC, profile: CanProfile, *args: object, **kwargs: object) -> VirtualJoint:
+    """The device side of ``profile``: a CiA 402 drive on ``canopen``'s local node for a
+    CANopen profile (:class:`~.cia402_drive.Cia402VirtualJoint`), else the profile's own."""
+    if profile.canopen is not None:
+        from .cia402_drive import Cia402VirtualJoint
+        return Cia402VirtualJoint(bus, profile, *args, **kwargs)
+    return VirtualJoint(bus, profile, *args, **kwargs)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -304,7 +315,7 @@ def main(argv: list[str] | None = None) -> int:
         bus = open_bus(a.interface, a.channel, profile)
     except (ConfigError, OSError, can.CanError, ValueError) as exc:
         p.exit(2, f"virtual_joint: error: {exc}\n")
-    joint = VirtualJoint(bus, profile, system.actuator, PlantParams.from_dict(system.plant, 1), a.rate, q0=a.q0)
+    joint = make_virtual_joint(bus, profile, system.actuator, PlantParams.from_dict(system.plant, 1), a.rate, q0=a.q0)
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())

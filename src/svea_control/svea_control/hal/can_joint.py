@@ -142,7 +142,9 @@ class CanJoint:
             self.counts["implausible"] += 1
             self.set_fault(f"implausible state: {reason}")
             return None
-        if sample.faults:
+        # an enable or fault reset in progress clears the device's fault: its indication
+        # may last until the device has seen the request (the handshake checks it at the end)
+        if sample.faults and not self._clearing():
             self.set_fault(f"device fault: {', '.join(sample.faults)}")
         v = sample.values
         q = v["q"]
@@ -225,12 +227,16 @@ class CanJoint:
 
     # -- faults and handshakes ----------------------------------------------------------------------
     def set_fault(self, reason: str) -> None:
-        """Latch ``reason``: zero torque from now on and the disable handshake."""
+        """Latch ``reason`` (the first cause stays until cleared): zero torque from now on
+        and the disable handshake."""
         if not self.fault:
             self.counts["faults"] += 1
             self.on_fault(reason)
-        self.fault = reason
+            self.fault = reason
         self._disable()
+
+    def _clearing(self) -> bool:
+        return self._handshake is not None and self._handshake[0] in ("enable", "reset")
 
     def _disable(self) -> None:
         was = self.enabled
@@ -240,14 +246,14 @@ class CanJoint:
             self._handshake = ("disable", Handshake(steps, self.bus, self.clock))
 
     def start_handshake(self, what: str) -> None:
-        """Run the profile's ``enable`` or ``disable`` sequence over the coming cycles;
-        :attr:`handshake_result` then holds (what, success, message).  Enabling clears the
-        fault."""
+        """Run the profile's ``enable``, ``disable`` or ``reset`` (fault reset) sequence over
+        the coming cycles; :attr:`handshake_result` then holds (what, success, message).
+        Enabling and resetting clear the fault; a reset leaves the joint disabled."""
         self.handshake_result = None
-        if what == "enable":
+        if what in ("enable", "reset"):
             self.fault = ""
             self._q_prev = None
-        else:
+        if what != "enable":
             self.enabled = False
         self._handshake = (what, Handshake(self.bus.profile.handshake.get(what, ()), self.bus, self.clock))
 
@@ -256,6 +262,8 @@ class CanJoint:
             return
         what, hs = self._handshake
         hs.update(sample)
+        if hs.done and not hs.error and what in ("enable", "reset") and sample is not None and sample.faults:
+            hs.error = f"the device still indicates a fault: {', '.join(sample.faults)}"
         if hs.done or hs.error:
             self._handshake = None
             ok = hs.done and not hs.error
@@ -263,7 +271,7 @@ class CanJoint:
                 self.enabled = ok
                 if ok:
                     self.on_enabled()
-            self.handshake_result = (what, ok, hs.error or f"{what}d")
+            self.handshake_result = (what, ok, hs.error or {"reset": "fault reset"}.get(what, f"{what}d"))
 
     def stop(self) -> None:
         """Zero torque and the disable fields, sent once (closing the bus)."""

@@ -78,6 +78,7 @@ class BusCounts:
     clipped: int = 0
     heartbeats: int = 0
     esi_frames: int = 0         # CAN FD frames whose sender flagged itself error passive (ESI)
+    service_frames: int = 0     # frames of the device's other services (CANopen EMCY, SDO, NMT), handed on
 
     def as_dict(self) -> dict[str, int]:
         return dict(self.__dict__)
@@ -154,6 +155,9 @@ class JointBus:
         self.last_heartbeat = clock()
         self.bus_state = BusState.ACTIVE
         self.last_raw: dict[str, int] = {}
+        #: takes the frames the profile does not know (True: one of the device's services,
+        #: e.g. :meth:`~.cia402.Cia402Link.dispatch`); the rest count as unknown IDs
+        self.on_other: Callable[[can.Message], bool] | None = None
 
     def _command_frame(self) -> tuple[FrameSpec, bool]:
         for f in self._cyclic_host:
@@ -261,7 +265,10 @@ class JointBus:
             self.counts.esi_frames += 1
         fr = self._by_id.get(msg.arbitration_id)
         if fr is None:
-            self.counts.unknown_id += 1
+            if self.on_other is not None and self.on_other(msg):
+                self.counts.service_frames += 1
+            else:
+                self.counts.unknown_id += 1
             return
         if fr.sender != "device":
             self.counts.from_host_side += 1  # our own frames echoed (or another host): ignored

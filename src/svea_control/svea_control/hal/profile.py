@@ -16,6 +16,12 @@ payload at the profile's ``data_bitrate``, which an FD profile with the bit-rate
 must give.  The command frame may double as the sync (``sync: true``): the device samples
 and answers when it arrives, and the torque it carries applies from then on, so the host
 sends each answer at the next tick (one period later than with a sync frame of its own).
+
+A CANopen profile (a ``canopen:`` section: ``node_id``, the drive's ``eds`` file relative to
+the profile, ``bringup_timeout_s``) names the object of each PDO field (``object: 0x6041`` or
+``"0x2010:00"``); the drive is then set up from its EDS through the ``canopen`` library before
+the cycle starts (:mod:`~svea_control.hal.cia402`), and the enable, disable and fault-reset
+sequences are CiA 402's (from ``canopen``'s state tables) unless the profile gives its own.
 """
 
 from __future__ import annotations
@@ -50,6 +56,7 @@ class FieldSpec:
     offset: float = 0.0
     byte_order: str = "little"
     unit: str = ""
+    object: tuple[int, int] | None = None   # CANopen: the (index, subindex) mapped here
 
     @property
     def size(self) -> int:
@@ -120,6 +127,15 @@ class FaultSpec:
 
 
 @dataclass(frozen=True)
+class CanopenSpec:
+    """The CANopen side of a profile: the drive's node ID and its EDS file."""
+
+    node_id: int
+    eds: Path
+    bringup_timeout_s: float = 5.0
+
+
+@dataclass(frozen=True)
 class CanProfile:
     name: str
     description: str
@@ -130,6 +146,7 @@ class CanProfile:
     heartbeat_timeout_ms: float = 0.0
     source: str = ""
     data_bitrate: int = 0        # the FD data phase's bit rate; 0: the same as ``bitrate``
+    canopen: CanopenSpec | None = None
 
     def __post_init__(self) -> None:
         if not self.data_bitrate:
@@ -196,7 +213,7 @@ def _field(src: str, frame: str, name: str, d: Any, dlc: int, default_order: str
     where = f"frame {frame}, field {name}"
     if not isinstance(d, Mapping):
         raise _err(src, where, "expected a mapping with start and type")
-    unknown = set(d) - {"start", "type", "scale", "offset", "byte_order", "unit"}
+    unknown = set(d) - {"start", "type", "scale", "offset", "byte_order", "unit", "object"}
     if unknown:
         raise _err(src, where, f"unknown keys {sorted(unknown)}")
     if d.get("type") not in TYPES:
@@ -209,10 +226,70 @@ def _field(src: str, frame: str, name: str, d: Any, dlc: int, default_order: str
     order = d.get("byte_order", default_order)
     if order not in ("little", "big"):
         raise _err(src, where + ".byte_order", f"expected little or big, got {order!r}")
-    f = FieldSpec(name, start, d["type"], scale, offset, order, str(d.get("unit", "")))
+    f = FieldSpec(name, start, d["type"], scale, offset, order, str(d.get("unit", "")),
+                  _object(src, where + ".object", d["object"]) if "object" in d else None)
     if start + f.size > dlc:
         raise _err(src, where, f"bytes {start}..{start + f.size - 1} run past the frame's DLC {dlc}")
     return f
+
+
+def _object(src: str, where: str, v: Any) -> tuple[int, int]:
+    """A CANopen object reference: an index (0x6041) or "index:subindex" ("0x2010:00")."""
+    try:
+        if isinstance(v, int) and not isinstance(v, bool):
+            idx, sub = v, 0
+        elif isinstance(v, str):
+            a, _, b = v.partition(":")
+            idx, sub = int(a, 0), int(b, 0) if b else 0
+        else:
+            raise ValueError
+    except ValueError:
+        raise _err(src, where, f'expected an object index (0x6041) or "index:subindex", got {v!r}') from None
+    if not 0x1000 <= idx <= 0xFFFF or not 0 <= sub <= 0xFF:
+        raise _err(src, where, f"index 0x1000..0xFFFF and subindex 0..255, got 0x{idx:X}:{sub}")
+    return idx, sub
+
+
+def _canopen(src: str, d: Any, base: Path | None) -> CanopenSpec:
+    if not isinstance(d, Mapping):
+        raise _err(src, "canopen", "expected a mapping with node_id and eds")
+    unknown = set(d) - {"node_id", "eds", "bringup_timeout_s"}
+    if unknown:
+        raise _err(src, "canopen", f"unknown keys {sorted(unknown)}")
+    node_id = int(_num(src, "canopen.node_id", d.get("node_id"), integer=True, lo=1, hi=127))
+    if not isinstance(d.get("eds"), str) or not d["eds"]:
+        raise _err(src, "canopen.eds", f"expected the drive's EDS file name, got {d.get('eds')!r}")
+    eds = Path(d["eds"]) if base is None else base / d["eds"]
+    if not eds.is_file():
+        raise _err(src, "canopen.eds", f"{eds}: no such file")
+    timeout = float(_num(src, "canopen.bringup_timeout_s", d.get("bringup_timeout_s", 5.0), lo=0.1, hi=600.0))
+    return CanopenSpec(node_id, eds, timeout)
+
+
+def cia402_handshake(frames: Mapping[str, FrameSpec]) -> dict[str, tuple[HandshakeStep, ...]]:
+    """Enable, disable and fault reset over the cyclic controlword, checked on the
+    statusword, from ``canopen``'s CiA 402 state tables (:class:`canopen.profiles.p402.State402`):
+    fault reset (0x80: from any state to SWITCH ON DISABLED), shutdown (0x06), switch on
+    (0x07), enable operation (0x0F)."""
+    from canopen.profiles.p402 import State402 as S
+
+    def where(name: str) -> str:
+        for fr in frames.values():
+            if any(f.name == name for f in fr.fields):
+                return fr.name
+        raise KeyError(name)
+
+    cw, sw = where("controlword"), where("statusword")
+
+    def step(command: int, state: str, ms: float = 200.0) -> HandshakeStep:
+        mask, value = S.SW_MASK[state]
+        return HandshakeStep(((cw, "controlword", float(command)),), (Expectation(sw, "statusword", value, mask),), ms)
+
+    reset = step(S.CW_SWITCH_ON_DISABLED, "SWITCH ON DISABLED")
+    return {"enable": (reset, step(S.CW_SHUTDOWN, "READY TO SWITCH ON"), step(S.CW_SWITCH_ON, "SWITCHED ON"),
+                       step(S.CW_OPERATION_ENABLED, "OPERATION ENABLED")),
+            "disable": (step(S.CW_SHUTDOWN, "READY TO SWITCH ON"),),
+            "reset": (reset,)}
 
 
 def _ref(src: str, where: str, ref: str, frames: dict[str, FrameSpec], sender: str | None = None) -> tuple[str, str]:
@@ -401,10 +478,17 @@ def profile_from_dict(d: Mapping[str, Any], source: str = "<profile>", base: Pat
     if marked and not any(f.name == "tau_m" for f in marked[0].fields):
         raise _err(src, f"frame {marked[0].name}.sync", "the frame that doubles as the sync must be the command "
                                                          "(carry tau_m)")
+    co = _canopen(src, d["canopen"], base) if "canopen" in d else None
+    if co is not None:
+        for fr in frames.values():
+            if fr.fields and fr.trigger in ("cycle", "sync") and not all(f.object for f in fr.fields):
+                miss = [f.name for f in fr.fields if not f.object]
+                raise _err(src, f"frame {fr.name}", f"a CANopen profile names the object of every PDO field: "
+                                                    f"{', '.join(miss)} has none (object: 0x....)")
     handshake: dict[str, tuple[HandshakeStep, ...]] = {}
     for what, steps in (d.get("handshake") or {}).items():
-        if what not in ("enable", "disable"):
-            raise _err(src, f"handshake.{what}", "expected enable or disable")
+        if what not in ("enable", "disable", "reset"):
+            raise _err(src, f"handshake.{what}", "expected enable, disable or reset")
         out = []
         for i, st in enumerate(steps or []):
             where = f"handshake.{what}[{i}]"
@@ -414,6 +498,12 @@ def profile_from_dict(d: Mapping[str, Any], source: str = "<profile>", base: Pat
             out.append(HandshakeStep(sets, exp, float(_num(src, where + ".timeout_ms", st.get("timeout_ms", 200.0),
                                                           lo=1.0))))
         handshake[what] = tuple(out)
+    if co is not None and not handshake:
+        try:
+            handshake = cia402_handshake(frames)
+        except KeyError as exc:
+            raise _err(src, "handshake", f"CiA 402 needs a host field controlword and a device field statusword "
+                                         f"(no {exc.args[0]}), or a handshake of the profile's own") from None
     if "enable" not in handshake:
         raise _err(src, "handshake", "missing the enable sequence")
     faults = []
@@ -430,7 +520,7 @@ def profile_from_dict(d: Mapping[str, Any], source: str = "<profile>", base: Pat
         raise _err(src, "data_bitrate", "CAN FD frames with the bit-rate switch need the data phase's bit rate "
                                         "(e.g. data_bitrate: 5000000)")
     return CanProfile(str(d["name"]), str(d.get("description", "")), bitrate, tuple(frames.values()), handshake,
-                      tuple(faults), hb, source, data_bitrate)
+                      tuple(faults), hb, source, data_bitrate, co)
 
 
 def load_profile(path: str | Path) -> CanProfile:

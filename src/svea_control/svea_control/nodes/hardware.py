@@ -33,6 +33,13 @@ Safety:
 
 Everything is counted on ``/diagnostics``; malformed frames are dropped, never raised.
 
+A CiA 402 drive (a profile with a ``canopen`` section) is brought up from its EDS in the
+cycle thread before the first cycle (:func:`~svea_control.hal.cia402.bring_up`: NMT, SDO
+settings and checks, PDO mapping read back); a failed bring-up is a fault that names its
+step, and no cycle runs (cleanup and configure retry it).  An EMCY from the drive is a
+fault.  ``~/reset`` runs the profile's fault reset (CiA 402: controlword 0x80) and clears
+the latched fault without enabling.
+
 Lifecycle: *configure* opens the bus and starts the cyclic exchange (zero torque,
 disabled); *activate* runs the enable handshake and fails, with the reason, when it
 does not complete; *deactivate* runs the disable handshake (zero torque); *cleanup*
@@ -60,6 +67,7 @@ from ..core.config import resolve_config
 from ..hal.bus_load import bus_load
 from ..hal.bus_open import open_bus
 from ..hal.can_joint import CanJoint
+from ..hal.cia402 import BringUpReport, Cia402Error, Cia402Link, bring_up
 from ..hal.joint_bus import BusState, JointBus
 from ..hal.profile import load_profile
 from ..runtime import JointReading, TorqueCommand
@@ -129,6 +137,8 @@ SCHEMA = Schema(
         Service("~/enable", "std_srvs/srv/Trigger", "run the enable handshake (activate), or re-enable after a "
                 "fault; answers with the handshake's result"),
         Service("~/disable", "std_srvs/srv/Trigger", "disable handshake, zero torque (deactivate)"),
+        Service("~/reset", "std_srvs/srv/Trigger", "clear a latched fault with the profile's reset sequence (CiA "
+                "402: fault reset), staying disabled"),
         *LIFECYCLE_SERVICES,
     ),
     lifecycle=(
@@ -196,10 +206,14 @@ class HardwareNode(JointHostNode):
         self.bus: can.BusABC | None = None
         self.jb: JointBus | None = None
         self.joint: CanJoint | None = None   # the joint interface of the cycle, while configured
+        self.cia402: Cia402Link | None = None
+        self.cia402_report: BringUpReport | None = None
+        self.bringup_error = ""
         self.counts = {"published": 0}
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
         self.create_service(Trigger, topics.ENABLE, self._srv_enable)
         self.create_service(Trigger, topics.DISABLE, self._srv_disable)
+        self.create_service(Trigger, topics.RESET, self._srv_reset)
         wall_timer(self, 1.0, self._publish_diagnostics)
         self._lock = threading.Lock()        # the cycle, and the joint's transitions from the services
         if do_autostart:
@@ -229,6 +243,24 @@ class HardwareNode(JointHostNode):
         self.get_logger().info(f"hardware configured: {self.profile.name} on {self.bus.channel_info} at "
                                f"{self.rate_hz:g} Hz (disabled: activate, or call ~/enable)")
         return SUCCESS
+
+    def before_cycle(self) -> bool:
+        """A CiA 402 drive's bring-up, in the cycle thread before the first cycle."""
+        if self.profile.canopen is None or self.jb is None:
+            return True
+        self.bringup_error = ""
+        try:
+            link, report = bring_up(self.bus, self.profile, self.rate_hz, float(self.actuator.tau_m_max[0]))
+        except (Cia402Error, can.CanError) as exc:
+            self.bringup_error = str(exc)
+            self.joint.set_fault(f"CiA 402 bring-up: {exc}")
+            return False
+        joint = self.joint
+        link.on_emcy = lambda code, text: joint.set_fault(f"EMCY 0x{code:04X} from the drive: {text}")
+        self.jb.on_other = link.dispatch
+        self.cia402, self.cia402_report = link, report
+        self.get_logger().info(report.summary())
+        return True
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         ok, msg = self._enable()
@@ -319,6 +351,10 @@ class HardwareNode(JointHostNode):
         """Run the enable handshake: (success, what happened)."""
         if self.jb is None:
             return False, "not enabled: the node is not configured (the bus is closed)"
+        if self.bringup_error:
+            return False, f"not enabled: CiA 402 bring-up failed: {self.bringup_error}"
+        if not self.cycling.is_set() and self.profile.canopen is not None and self.cia402 is None:
+            return False, "not enabled: the drive is being brought up (CiA 402), try again"
         if not self.cycling.is_set():  # the handshake's answers arrive only with the cyclic exchange
             return False, (f"not enabled: the cycle has not started (it waits for {self.min_subscribers} "
                            f"subscribers of joint_states, {self.pub_link.get_subscription_count()} so far)")
@@ -347,6 +383,22 @@ class HardwareNode(JointHostNode):
         res.success, res.message = self._enable()   # active: re-enable after a fault
         return res
 
+    def _srv_reset(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        if self.joint is None or not self.cycling.is_set():
+            res.success, res.message = False, ("not reset: " + (f"CiA 402 bring-up failed: {self.bringup_error}"
+                                                                if self.bringup_error else "the cycle is not running"))
+            return res
+        steps = self.profile.handshake.get("reset", ())
+        if steps:
+            ok, msg = self._run_handshake("reset", sum(s.timeout_ms for s in steps) * 1e-3 + 0.5)
+        else:
+            with self._lock:
+                self.joint.fault = ""
+            ok, msg = True, "fault cleared"
+        res.success = ok
+        res.message = f"{'reset' if ok else 'not reset'}: {msg}; disabled (call ~/enable)"
+        return res
+
     def _srv_disable(self, req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
         if lifecycle_state(self) == "active":
             self.trigger_deactivate()
@@ -373,6 +425,9 @@ class HardwareNode(JointHostNode):
                 "t": self.cycle_clock.elapsed_ns(self.gate.k) * 1e-9,
                 "rate_hz": self.rate_hz, "bus_utilization": round(self.bus_load.utilization(self.rate_hz), 3), "enabled": self.enabled, "fault": self.fault, "bus_state": bus_state,
                 "safe_torque_off": self.gate.sto or not self.enabled,
+                **({"cia402": self.bringup_error or (self.cia402_report.summary() if self.cia402_report else
+                                                     "bringing up"),
+                    "emcy": self.cia402.emcy_count if self.cia402 else 0} if self.profile.canopen else {}),
                 **self.gate.latency.percentiles_named("latency"), **timing, **self.counts,
                 **self._can_counts()}
         return status(self, level, msg, vals)

@@ -217,6 +217,8 @@ class JointHostNode(ManagedNode):
                     self.gate.counts["rt_refused"] = 1
                     self.get_logger().error(f"cycle thread keeps default scheduling: {exc}")
                     self.pacer.start()
+            if not self.before_cycle():
+                return
             while self.pub_link.get_subscription_count() < self.min_subscribers and not host.stopping.is_set():
                 time.sleep(0.01)
             self.cycling.set()
@@ -226,6 +228,10 @@ class JointHostNode(ManagedNode):
             if not host.stopping.is_set() and rclpy.ok():
                 self.get_logger().error(f"cycle stopped: {exc!r}")
                 raise
+
+    def before_cycle(self) -> bool:
+        """In the cycle thread, before the first cycle (a drive's bring-up); False: no cycle runs."""
+        return True
 
     def finished_cycle(self) -> None:
         """After the loop ended (stopped, or the joint finished)."""

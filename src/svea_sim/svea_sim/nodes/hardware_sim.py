@@ -35,7 +35,7 @@ from svea_msgs_py import topics
 
 from ..device_bus import DeviceBus
 from ..plant import PlantParams
-from ..virtual_joint import FaultInjection, VirtualJoint
+from ..virtual_joint import FaultInjection, make_virtual_joint
 
 
 ERROR_FRAMES = ("", "bus_off", "error_passive", "restarted")
@@ -58,6 +58,8 @@ SCHEMA = Schema(
         Param("unknown_id_rate", "double", 0.0, "fault injection: per cycle, chance of a frame with an unknown ID",
               lo=0.0, hi=1.0),
         Param("error_frame", "string", "", "fault injection: send this error frame once", choices=ERROR_FRAMES),
+        Param("heartbeat_loss", "bool", False, "fault injection: stop the heartbeat, keep answering"),
+        Param("overcurrent", "bool", False, "fault injection (CiA 402 profiles): EMCY 0x2310 and FAULT"),
         Param("rt_priority", "int", 0, "SCHED_FIFO priority of the joint's thread (0: default)", lo=0, hi=99,
               read_only=True),
         *SETPOINT_PARAMS,
@@ -83,9 +85,10 @@ class VirtualJointNode(Node):
         self.device_bus = device_bus
         self.bus = device_bus.device_port if device_bus is not None else can.Bus(interface="virtual", channel=channel)
         # lockstep with the hardware node: a period is integrated when its command arrives
-        self.joint = VirtualJoint(self.bus, hardware.profile, system.actuator, PlantParams.from_dict(system.plant, 1),
-                                  self.rate_hz, q0=float(q0), faults=FaultInjection(), encoder_resolution=float(res),
-                                  lockstep=hardware.lockstep)
+        self.joint = make_virtual_joint(self.bus, hardware.profile, system.actuator,
+                                        PlantParams.from_dict(system.plant, 1), self.rate_hz, q0=float(q0),
+                                        faults=FaultInjection(), encoder_resolution=float(res),
+                                        lockstep=hardware.lockstep)
         # fault injection, settable at runtime (ros2 param set /svea/virtual_joint silent true)
         for name in SCHEMA.names:
             if hasattr(self.joint.faults, name):
