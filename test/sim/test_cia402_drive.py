@@ -174,6 +174,25 @@ def test_emcy_on_overcurrent_is_a_latched_fault_until_reset(bench) -> None:
     assert b.drive.tau_m_applied == pytest.approx(5.0)
 
 
+def test_enable_from_every_state_the_host_leaves_the_drive_in(bench) -> None:
+    b = bench(PATIENT)
+    b.up()
+    assert b.handshake("enable")[1]
+    assert b.handshake("disable") == ("disable", True, "disabled")
+    assert b.drive.state == "READY TO SWITCH ON"
+    assert b.handshake("enable") == ("enable", True, "enabled")       # from READY TO SWITCH ON
+    assert b.handshake("reset")[1] and b.drive.state == "SWITCH ON DISABLED"
+    assert b.handshake("reset")[1] and b.drive.state == "SWITCH ON DISABLED"   # bit 7 high twice: still a reset
+    assert b.handshake("enable") == ("enable", True, "enabled")       # from SWITCH ON DISABLED
+    b.drive.faults.fault = True
+    b.cycle(0.0)
+    b.cycle(0.0)
+    b.drive.faults.fault = False
+    assert b.drive.state == "FAULT"
+    assert b.handshake("enable") == ("enable", True, "enabled")       # from FAULT, the fault gone
+    assert b.drive.state == "OPERATION ENABLED"
+
+
 def test_a_fault_that_stays_fails_the_enable(bench) -> None:
     b = bench(PATIENT)
     b.up()
@@ -181,7 +200,7 @@ def test_a_fault_that_stays_fails_the_enable(bench) -> None:
     b.cycle(0.0)
     ok = b.handshake("enable", cycles=2000)
     assert ok is not None and not ok[1]
-    assert "handshake step 1/4 timed out" in ok[2] and "statusword & 0x4F == 0x40" in ok[2]
+    assert "handshake step 2/5 timed out" in ok[2] and "statusword & 0x4F == 0x40" in ok[2]
 
 
 def test_heartbeat_loss_is_a_fault(bench) -> None:

@@ -225,8 +225,8 @@ def test_handshake_timeout_names_the_expectation(rig_factory) -> None:
     rig.joint.faults.fault = True  # a faulted drive never reaches ready-to-switch-on
     hs = rig.enable(400)   # 400 ms of handshake time (1 ms a cycle): past the 200 ms step timeout
     assert not hs.done
-    # CiA 402's sequence starts with the fault reset, which a drive with its fault still present refuses
-    assert "handshake step 1/4 timed out after 200 ms: expected tpdo1.statusword & 0x4F == 0x40" in hs.error
+    # CiA 402's sequence: disable voltage, then the fault reset, which a drive with its fault still present refuses
+    assert "handshake step 2/5 timed out after 200 ms: expected tpdo1.statusword & 0x4F == 0x40" in hs.error
 
 
 def test_enobufs_is_retried_within_the_cycle(rig_factory) -> None:

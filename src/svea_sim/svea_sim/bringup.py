@@ -274,24 +274,27 @@ def start_children(cfg: RunConfig, params_file: Path, env: dict[str, str]) -> li
 
 def stop_children(children: Sequence[Child], timeout: float = 20.0) -> dict[str, int | None]:
     """SIGINT every child (by PID), wait, SIGKILL what does not exit; return the exit codes.
+    The device side (``virtual_joint``) goes last, as a drive is powered off after the
+    stack that commands it: the stack's last cycles and its disable still reach it.
     The Fast DDS segments of children that did not end cleanly are removed (only theirs)."""
     from svea_control.dds_shm import remove_orphans, segments_of
 
     segments = {}
-    for c in children:
-        c.cpu_s = _cpu_seconds(c.proc.pid)
-        if c.proc.poll() is None:
-            segments[c.name] = segments_of(c.proc.pid)
-            c.proc.send_signal(signal.SIGINT)
-    deadline = time.monotonic() + timeout
     codes: dict[str, int | None] = {}
-    for c in children:
-        try:
-            codes[c.name] = c.proc.wait(timeout=max(0.1, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            c.proc.kill()
-            c.proc.wait()
-            codes[c.name] = None
+    deadline = time.monotonic() + timeout
+    for wave in ([c for c in children if c.name != "virtual_joint"], [c for c in children if c.name == "virtual_joint"]):
+        for c in wave:
+            c.cpu_s = _cpu_seconds(c.proc.pid)
+            if c.proc.poll() is None:
+                segments[c.name] = segments_of(c.proc.pid)
+                c.proc.send_signal(signal.SIGINT)
+        for c in wave:
+            try:
+                codes[c.name] = c.proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                c.proc.kill()
+                c.proc.wait()
+                codes[c.name] = None
     remove_orphans(set().union(*(segments.get(c.name, set()) for c in children if codes[c.name] != 0)))
     return codes
 

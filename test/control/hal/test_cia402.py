@@ -35,14 +35,19 @@ def test_shipped_cia402_profile_names_an_object_for_every_pdo_field() -> None:
 def test_cia402_sequences_follow_the_state_machine() -> None:
     p = load_profile(CAN / "cia402_cst.yaml")
     # controlword commands and statusword (mask, value) of CiA 402, written out here
-    fault_reset, shutdown, switch_on, enable_op = 0x80, 0x06, 0x07, 0x0F
+    disable_voltage, fault_reset, shutdown, switch_on, enable_op = 0x00, 0x80, 0x06, 0x07, 0x0F
     sod, ready, switched_on, op_enabled = (0x4F, 0x40), (0x6F, 0x21), (0x6F, 0x23), (0x6F, 0x27)
-    steps = [(st.set[0][2], (st.expect[0].mask, st.expect[0].value)) for st in p.handshake["enable"]]
-    assert steps == [(fault_reset, sod), (shutdown, ready), (switch_on, switched_on), (enable_op, op_enabled)]
-    assert [(st.set[0][2], (st.expect[0].mask, st.expect[0].value)) for st in p.handshake["disable"]] == \
-        [(shutdown, ready)]
-    assert [(st.set[0][2], (st.expect[0].mask, st.expect[0].value)) for st in p.handshake["reset"]] == \
-        [(fault_reset, sod)]
+    voltage_off = (0x07, 0x00)   # not ready to switch on, switch on disabled or fault
+
+    def seq(what):
+        return [(st.set[0][2], (st.expect[0].mask, st.expect[0].value)) for st in p.handshake[what]]
+
+    reset = [(disable_voltage, voltage_off), (fault_reset, sod)]
+    assert seq("enable") == reset + [(shutdown, ready), (switch_on, switched_on), (enable_op, op_enabled)]
+    assert seq("disable") == [(shutdown, ready)]
+    assert seq("reset") == reset
+    # the fault reset is a rising edge of bit 7: the drive has seen bit 7 low first
+    assert p.handshake["enable"][0].settle_cycles >= 2
     assert all(st.set[0][:2] == ("rpdo1", "controlword") and st.expect[0].field == "statusword"
                for st in p.handshake["enable"])
 

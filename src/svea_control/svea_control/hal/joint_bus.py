@@ -87,7 +87,7 @@ class BusCounts:
 class Handshake:
     """Runs one handshake sequence (enable or disable), one step at a time: set the
     step's host fields, then wait (cycles) until the device fields meet the step's
-    expectations or its timeout passes."""
+    expectations (after its ``settle_cycles`` states) or its timeout passes."""
 
     def __init__(self, steps: tuple[HandshakeStep, ...], bus: "JointBus", clock: Callable[[], float]) -> None:
         self.steps, self.bus, self.clock = steps, bus, clock
@@ -95,6 +95,7 @@ class Handshake:
         self.error = ""
         self.done = not steps
         self._t0 = 0.0
+        self._settle = 0
         self._advance()
 
     def _advance(self) -> None:
@@ -106,13 +107,16 @@ class Handshake:
         for fr, fl, v in st.set:
             self.bus.set_host_field(fr, fl, v)
         self._t0 = self.clock()
+        self._settle = st.settle_cycles
 
     def update(self, sample: JointSample | None) -> None:
         """Call once per cycle with the cycle's sample."""
         if self.done or self.error:
             return
         st = self.steps[self.i]
-        if sample is not None and all(e.met(sample.raw.get(f"{e.frame}.{e.field}", -1)) for e in st.expect):
+        if sample is not None and self._settle > 0:
+            self._settle -= 1
+        elif sample is not None and all(e.met(sample.raw.get(f"{e.frame}.{e.field}", -1)) for e in st.expect):
             self._advance()
             return
         if (self.clock() - self._t0) * 1000.0 > st.timeout_ms:

@@ -112,6 +112,7 @@ class HandshakeStep:
     set: tuple[tuple[str, str, float], ...]       # (frame, field, value)
     expect: tuple[Expectation, ...] = ()
     timeout_ms: float = 200.0
+    settle_cycles: int = 0       # states to let pass after the set before the expectation counts
 
 
 @dataclass(frozen=True)
@@ -269,8 +270,9 @@ def _canopen(src: str, d: Any, base: Path | None) -> CanopenSpec:
 def cia402_handshake(frames: Mapping[str, FrameSpec]) -> dict[str, tuple[HandshakeStep, ...]]:
     """Enable, disable and fault reset over the cyclic controlword, checked on the
     statusword, from ``canopen``'s CiA 402 state tables (:class:`canopen.profiles.p402.State402`):
-    fault reset (0x80: from any state to SWITCH ON DISABLED), shutdown (0x06), switch on
-    (0x07), enable operation (0x0F)."""
+    disable voltage (0x00: voltage off, in SWITCH ON DISABLED or FAULT, with bit 7 low so
+    that the next step is a rising edge), fault reset (0x80: FAULT to SWITCH ON DISABLED),
+    shutdown (0x06), switch on (0x07), enable operation (0x0F)."""
     from canopen.profiles.p402 import State402 as S
 
     def where(name: str) -> str:
@@ -281,15 +283,21 @@ def cia402_handshake(frames: Mapping[str, FrameSpec]) -> dict[str, tuple[Handsha
 
     cw, sw = where("controlword"), where("statusword")
 
-    def step(command: int, state: str, ms: float = 200.0) -> HandshakeStep:
-        mask, value = S.SW_MASK[state]
-        return HandshakeStep(((cw, "controlword", float(command)),), (Expectation(sw, "statusword", value, mask),), ms)
+    def step(command: int, mask: int, value: int, settle: int = 0) -> HandshakeStep:
+        return HandshakeStep(((cw, "controlword", float(command)),), (Expectation(sw, "statusword", value, mask),),
+                             200.0, settle)
 
-    reset = step(S.CW_SWITCH_ON_DISABLED, "SWITCH ON DISABLED")
-    return {"enable": (reset, step(S.CW_SHUTDOWN, "READY TO SWITCH ON"), step(S.CW_SWITCH_ON, "SWITCHED ON"),
-                       step(S.CW_OPERATION_ENABLED, "OPERATION ENABLED")),
-            "disable": (step(S.CW_SHUTDOWN, "READY TO SWITCH ON"),),
-            "reset": (reset,)}
+    def to(command: int, state: str) -> HandshakeStep:
+        return step(command, *S.SW_MASK[state])
+
+    # statusword bits 0-2 (ready to switch on, switched on, operation enabled) all clear:
+    # NOT READY TO SWITCH ON, SWITCH ON DISABLED or FAULT; the drive must have seen the
+    # command (two states) before the fault reset's rising edge follows
+    reset = (step(S.CW_DISABLE_VOLTAGE, 0x07, 0x00, settle=2), to(S.CW_SWITCH_ON_DISABLED, "SWITCH ON DISABLED"))
+    return {"enable": (*reset, to(S.CW_SHUTDOWN, "READY TO SWITCH ON"), to(S.CW_SWITCH_ON, "SWITCHED ON"),
+                       to(S.CW_OPERATION_ENABLED, "OPERATION ENABLED")),
+            "disable": (to(S.CW_SHUTDOWN, "READY TO SWITCH ON"),),
+            "reset": reset}
 
 
 def _ref(src: str, where: str, ref: str, frames: dict[str, FrameSpec], sender: str | None = None) -> tuple[str, str]:

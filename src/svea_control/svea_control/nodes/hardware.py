@@ -256,6 +256,7 @@ class HardwareNode(JointHostNode):
             self.joint.set_fault(f"CiA 402 bring-up: {exc}")
             return False
         joint = self.joint
+        self.jb.last_heartbeat = self.jb.clock()   # the heartbeats during the bring-up went to canopen
         link.on_emcy = lambda code, text: joint.set_fault(f"EMCY 0x{code:04X} from the drive: {text}")
         self.jb.on_other = link.dispatch
         self.cia402, self.cia402_report = link, report
