@@ -24,6 +24,9 @@ Deployments (svea-bringup ``--deployment``):
   datagram CAN (``svea_sim.unix_bus``); ``composed_hardware_fd`` the same on CAN FD (the
   ``dlr_bench_fd`` profile); ``composed_hardware_udp`` over python-can's udp_multicast (a
   cross-check; the bring-up runs inside ``unshare -n``, loopback only);
+  ``composed_hardware_cia402`` the virtual CiA 402 drive (``cia402_cst``: SYNC, one RPDO,
+  four TPDOs on classic CAN, brought up over SDO first), at 1 kHz only (at 3 kHz its
+  frames would take 183 % of the 1 Mbit/s bus);
 * ``split`` -- the plant and the torque loop in one cycle, the impedance node in its own
   process (tau_d by topic);
 * ``separate`` -- plant, torque and impedance nodes in three processes over DDS.
@@ -66,6 +69,8 @@ DEPLOYMENTS = {"composed": dict(deployment="composed"),
                                              joint_transport="udp_multicast"),
                "composed_hardware_fd": dict(deployment="composed", hardware=True, joint_process=True,
                                             can_profile="dlr_bench_fd"),
+               "composed_hardware_cia402": dict(deployment="composed", hardware=True, joint_process=True,
+                                                can_profile="cia402_cst", rates=(1000.0,)),
                "split": dict(deployment="split"),
                "separate": dict(deployment="separate")}
 NETNS = "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && exec \"$@\""
@@ -76,7 +81,7 @@ KEYS = ("cycles", "late_fraction", "wake_late_fraction", "missing_fraction", "ji
 
 
 def one(rate: float, dep: str, seconds: float, out: Path) -> dict:
-    spec = DEPLOYMENTS[dep]
+    spec = {k: v for k, v in DEPLOYMENTS[dep].items() if k != "rates"}
     where = out / f"{dep}_{int(rate)}"
     if spec.get("joint_process"):
         transport = spec.get("joint_transport", "unix")
@@ -160,7 +165,8 @@ def main() -> int:
         floor.append(dict(pacing.run(r, a.seconds), name="pacing", rate_hz=r))
         floor.append(dict(pacing.run(r, a.seconds, rt_priority=80), name="pacing_fifo", rate_hz=r))
         floor.append(dict(pingpong.run(r, min(a.seconds, 10.0)), name="pingpong", rate_hz=r))
-    rows = [one(r, d, a.seconds, Path(a.out)) for r in rates for d in a.deployments.split(",")]
+    rows = [one(r, d, a.seconds, Path(a.out)) for r in rates for d in a.deployments.split(",")
+            if r in DEPLOYMENTS[d].get("rates", (r,))]
     res = {"benchmark": "loop_latency", "command": " ".join(["python", *sys.argv]),
            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
            "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "python": platform.python_version()},

@@ -172,6 +172,15 @@ def main() -> int:
                            f"pacing floor (goal <= 2 x), {r.get('stalls_over_5ms')} stalls over 5 ms (goal 0), the "
                            f"hardware host {fmt_cpu(cpu)} of a core (goal < 40 %): {'met' if ok else 'not met'}.")
         out.append("")
+    lc = load("loop_latency_cia402.json")
+    if lc:
+        from loop_latency import table
+        out += ["## 1 kHz with the virtual CiA 402 drive in its own process (`bench/loop_latency.py`)", "",
+                header(lc), "",
+                "`composed_hardware_cia402` (`cia402_cst`: SYNC, RPDO1 and four TPDOs, the drive brought up over SDO "
+                "before the first cycle) against `composed_hardware_process` (`dlr_bench`), both over the rig's Unix "
+                "datagram CAN, and the floors of the same run (columns as above).", "",
+                table(lc["runs"], lc["floor"]), ""]
     dm = load("demo.json")
     if dm:
         cpu = max(v for v in dm["cpu_percent"].values() if v is not None)

@@ -51,6 +51,15 @@ def test_robot_canfd_params_file_is_valid_up_to_opening_the_fd_bus(procs, repo_r
     assert "cannot run at" not in out
 
 
+def test_robot_cia402_params_file_is_valid_up_to_opening_the_bus(procs, repo_root):
+    # the CiA 402 profile and its EDS load and the rate fits the bus; no SocketCAN here
+    params = repo_root / "config" / "ros" / "robot_cia402.yaml"
+    p = procs.start("control_node", "svea_control.nodes.control_node", ["--params-file", str(params)])
+    assert p.wait(60.0) == 2, p.output()[-3000:]
+    out = p.output()
+    assert "cannot open CAN socketcan:can0" in out and "cannot run at" not in out, out[-3000:]
+
+
 def test_a_rate_the_can_bus_cannot_carry_is_refused(procs, repo_root, tmp_path):
     # the robot file at 3 kHz: dlr_bench's cycle does not fit a 1 Mbit/s bus, so the process
     # ends before it touches the bus, naming the numbers and the highest rate that fits

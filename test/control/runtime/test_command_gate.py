@@ -144,3 +144,18 @@ def test_the_gate_counts_cycles_on_the_owners_clock() -> None:
         assert (out is None) if expect is None else out == pytest.approx(expect)
     with pytest.raises(CommandRefused, match="not published yet"):
         g.check(TorqueCommand(clock.stamp(14), np.array([1.0])))
+
+
+def test_missing_fraction_is_a_share_of_the_cycles_that_ran() -> None:
+    g = gate(max_age=2, watchdog=1000)
+    for k in range(5):           # 5 states out and answered
+        publish(g, k)
+        g.admit(cmd(k, 1.0), 0.0)
+        g.select(k)
+    # cycles 5..18 ran without a state (a CAN joint that did not answer): nothing published,
+    # nothing decided; cycle 19 has a state again
+    publish(g, 19)
+    g.select(19)
+    c = g.timing_counts()
+    assert c["answers"] == 5 and c["missing"] == 14, c
+    assert c["missing_fraction"] == pytest.approx(14 / 19)   # not 14 / 6 decided: at most 1

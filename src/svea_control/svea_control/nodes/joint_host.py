@@ -143,8 +143,8 @@ class JointHostNode(ManagedNode):
         self.pub_motor = self.create_publisher(JointState, topics.MOTOR_STATES, qos.control_pub(reliable))
         # lockstep: the joint's time is the stack's (use_sim_time)
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK) if self.lockstep else None
-        if subscribe_commands:
-            self.create_subscription(JointState, topics.MOTOR_TORQUE_CMD, self._on_cmd, qos.control(reliable))
+        self._cmd_sub = (self.create_subscription(JointState, topics.MOTOR_TORQUE_CMD, self._on_cmd,
+                                                  qos.control(reliable)) if subscribe_commands else None)
         self.chain: ControllerChain | None = None
         self.ports: tuple[ImpedancePort | None, TorquePort] | None = None
         self.host: JointHost | None = None
@@ -159,8 +159,12 @@ class JointHostNode(ManagedNode):
         (:class:`~svea_control.runtime.ControllerChain`): each state is answered in process
         and the state, tau_d and the command are published through the nodes' publishers
         (``impedance`` None: split, tau_d by topic from the impedance process).  Replaces
-        the topic path; call before the cycle starts."""
+        the topic path; call before the cycle starts.  The command subscription goes: the
+        commands on the topic are this cycle's own, published for observers."""
         self.ports = (impedance, torque)
+        if self._cmd_sub is not None:
+            self.destroy_subscription(self._cmd_sub)
+            self._cmd_sub = None
         if impedance is None:
             self.chain = ControllerChain(torque.tau_d_ext, None, torque.stage, torque.signal, None, self.n)
         else:

@@ -199,7 +199,10 @@ class CommandGate:
         missing = max(0, published - c["answers"] - 1)
         late = max(0, c["not_on_time"] - missing)
         decided = c["on_time"] + c["not_on_time"]
+        # missing counts the cycles that ran without a command, those without a state (a CAN
+        # joint's) included, which decide nothing: its share of every cycle that ran
+        ran = max(decided, published - 1)
         c.update(missing=missing, late=late, late_fraction=late / decided if decided else 0.0,
-                 missing_fraction=missing / decided if decided else 0.0,
+                 missing_fraction=missing / ran if ran else 0.0,
                  newest_command_stamp_ns=self.cmd.stamp_ns if self.cmd is not None else -1)
         return c
