@@ -29,7 +29,7 @@ setup(
             "svea-bringup = svea_sim.bringup:main",
             "svea-analyze = svea_sim.analysis.cli:main",
             "hardware_sim = svea_sim.nodes.hardware_sim:main",
-            "virtual_joint = svea_sim.virtual_joint:main",
+            "virtual_joint = svea_sim.virtual_device:main",
             "plant = svea_sim.nodes.plant:main",
         ],
         # the simulated plant as a joint of svea_control's control_node (joint: sim)

@@ -12,7 +12,7 @@ import pytest
 COMMANDS = [("svea_control.cli.gains", "svea-gains"), ("svea_control.cli.mcap_tool", "svea-mcap"),
             ("svea_sim.cli", "svea-sim"), ("svea_sim.analysis.cli", "svea-analyze"),
             ("svea_sim.bringup", "svea-bringup"), ("svea_control.hal.bus_load", "python -m svea_control.hal.bus_load"),
-            ("svea_sim.virtual_joint", "virtual_joint"), ("svea_control.tools.scenario_driver", "scenario_driver"),
+            ("svea_sim.virtual_device", "virtual_joint"), ("svea_control.tools.scenario_driver", "scenario_driver"),
             ("svea_sim.node_docs", "python -m svea_sim.node_docs")]
 
 

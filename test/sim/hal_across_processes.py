@@ -21,7 +21,7 @@ GROUP, RATE = "239.74.163.2", 200.0
 
 
 def main() -> int:
-    dev = subprocess.Popen([sys.executable, "-m", "svea_sim.virtual_joint", "--interface", "udp_multicast",
+    dev = subprocess.Popen([sys.executable, "-m", "svea_sim.virtual_device", "--interface", "udp_multicast",
                             "--channel", GROUP, "--rate", str(RATE), "--q0", "-0.1"], stdout=subprocess.PIPE, text=True)
     out: dict = {}
     try:

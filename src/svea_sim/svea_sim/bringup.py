@@ -253,7 +253,7 @@ def start_children(cfg: RunConfig, params_file: Path, env: dict[str, str]) -> li
         q0 = load_scenario(resolve_config(cfg.scenario, "scenarios"), system.n).q0
         log = cfg.out / "virtual_joint.log"
         iface, channel = joint_bus_of(cfg)
-        cmd = [sys.executable, "-m", "svea_sim.virtual_joint", "--interface", iface, "--channel",
+        cmd = [sys.executable, "-m", "svea_sim.virtual_device", "--interface", iface, "--channel",
                channel, "--rate", str(cfg.rate_hz), "--profile", cfg.can_profile, "--system",
                str(resolve_config(cfg.system, "systems")), "--q0", str(float(q0[0]))]
         children.append(Child("virtual_joint", subprocess.Popen(cmd, stdout=open(log, "w"), stderr=subprocess.STDOUT,

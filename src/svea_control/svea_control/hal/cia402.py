@@ -46,6 +46,7 @@ CST = OperationMode.CYCLIC_SYNCHRONOUS_TORQUE
 """Mode of operation 10, cyclic synchronous torque."""
 TPDO_ON_SYNC = 1      # transmission type: after every SYNC
 RPDO_ON_ARRIVAL = 255  # transmission type: event-driven, applied when it arrives
+SDO_TIMEOUT_S = 1.0    # per SDO response (canopen's default 0.3 s; a busy drive or host may take longer)
 
 logging.getLogger("canopen").setLevel(logging.WARNING)
 
@@ -321,6 +322,7 @@ def bring_up(bus: can.BusABC, profile: CanProfile, rate_hz: float, tau_m_max: fl
     except Exception as exc:  # noqa: BLE001 - the EDS parser raises its own errors
         raise Cia402Error(f"{spec.eds}: not a valid EDS file: {exc}") from exc
     network.add_node(node)
+    node.sdo.RESPONSE_TIMEOUT = SDO_TIMEOUT_S
     heard = _Heartbeats()
     network.subscribe(0x700 + spec.node_id, heard)
     notifier = can.Notifier(bus, network.listeners, timeout=0.002)

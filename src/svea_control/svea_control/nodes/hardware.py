@@ -222,6 +222,7 @@ class HardwareNode(JointHostNode):
     # -- lifecycle ------------------------------------------------------------------------------
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         iface, ch, br = self._bus_args
+        self.cia402, self.cia402_report, self.bringup_error = None, None, ""
         try:
             self.bus = self._factory(iface, ch, br)
         except (can.CanError, OSError, ValueError) as exc:
@@ -389,13 +390,9 @@ class HardwareNode(JointHostNode):
             res.success, res.message = False, ("not reset: " + (f"CiA 402 bring-up failed: {self.bringup_error}"
                                                                 if self.bringup_error else "the cycle is not running"))
             return res
+        # without a reset sequence of the profile's: the latch cleared, if the device indicates no fault
         steps = self.profile.handshake.get("reset", ())
-        if steps:
-            ok, msg = self._run_handshake("reset", sum(s.timeout_ms for s in steps) * 1e-3 + 0.5)
-        else:
-            with self._lock:
-                self.joint.fault = ""
-            ok, msg = True, "fault cleared"
+        ok, msg = self._run_handshake("reset", sum(s.timeout_ms for s in steps) * 1e-3 + 0.5)
         res.success = ok
         res.message = f"{'reset' if ok else 'not reset'}: {msg}; disabled (call ~/enable)"
         return res

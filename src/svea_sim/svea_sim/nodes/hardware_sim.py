@@ -35,7 +35,8 @@ from svea_msgs_py import topics
 
 from ..device_bus import DeviceBus
 from ..plant import PlantParams
-from ..virtual_joint import FaultInjection, make_virtual_joint
+from ..virtual_device import make_virtual_joint
+from ..virtual_joint import FaultInjection
 
 
 ERROR_FRAMES = ("", "bus_off", "error_passive", "restarted")

@@ -1,0 +1,72 @@
+"""The virtual joint in a process of its own (``python -m svea_sim.virtual_device``, the
+``virtual_joint`` command), and the device side that a profile asks for
+(:func:`make_virtual_joint`): the CiA 402 drive for a CANopen profile, else the profile's
+own device (:class:`~.virtual_joint.VirtualJoint`)."""
+
+from __future__ import annotations
+
+import threading
+
+import can
+
+from svea_control.hal.bus_open import open_bus
+from svea_control.hal.profile import CanProfile
+
+from .cia402_drive import Cia402VirtualJoint
+from .plant import PlantParams
+from .virtual_joint import VirtualJoint
+
+
+def make_virtual_joint(bus: can.BusABC, profile: CanProfile, *args: object, **kwargs: object) -> VirtualJoint:
+    """The device side of ``profile``: a CiA 402 drive on ``canopen``'s local node for a
+    CANopen profile (:class:`~.cia402_drive.Cia402VirtualJoint`), else the profile's own."""
+    if profile.canopen is not None:
+        return Cia402VirtualJoint(bus, profile, *args, **kwargs)
+    return VirtualJoint(bus, profile, *args, **kwargs)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m svea_sim.virtual_device``: the device side on any python-can bus, in a
+    process of its own, until SIGINT/SIGTERM (e.g. ``--interface udp_multicast`` inside
+    ``unshare -n`` to test the HAL across processes on loopback only)."""
+    import signal
+
+    from svea_control.core.config import load_system, resolve_config
+    from svea_control.hal.profile import load_profile
+
+    from svea_control.argtypes import finite, parse_args, parser, positive
+    from svea_control.core import ConfigError
+
+    p = parser("virtual_joint", main.__doc__.split("\n\n")[0],
+               examples=("virtual_joint --interface udp_multicast --rate 500   (inside unshare -n, loopback only)",),
+               exit_codes="0 stopped by SIGINT/SIGTERM; 2 bad input (profile, system, or a bus that cannot be "
+                          "opened)")
+    p.add_argument("--interface", default="udp_multicast", help="python-can interface of the bus")
+    p.add_argument("--channel", default="239.74.163.2", help="python-can channel")
+    p.add_argument("--profile", default="dlr_bench", help="CAN profile (path or name under config/can)")
+    p.add_argument("--system", default="table2_svea", help="system YAML (path or name under config/systems)")
+    p.add_argument("--rate", type=positive, default=500.0, help="the host's cycle rate [Hz]")
+    p.add_argument("--q0", type=finite, default=0.0, help="initial link position [rad]")
+    a = parse_args(p, argv)
+    try:
+        system = load_system(resolve_config(a.system, "systems"))
+        profile = load_profile(resolve_config(a.profile, "can"))
+        bus = open_bus(a.interface, a.channel, profile)
+    except (ConfigError, OSError, can.CanError, ValueError) as exc:
+        p.exit(2, f"virtual_joint: error: {exc}\n")
+    joint = make_virtual_joint(bus, profile, system.actuator, PlantParams.from_dict(system.plant, 1), a.rate, q0=a.q0)
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    joint.start()
+    print(f"virtual joint: {profile.name} on {a.interface}:{a.channel} at {a.rate:g} Hz", flush=True)
+    while not stop.wait(0.1):
+        pass
+    joint.stop()
+    bus.shutdown()
+    print(f"virtual joint: {joint.syncs} syncs, {joint.sent} frames sent", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
