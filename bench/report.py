@@ -172,6 +172,25 @@ def main() -> int:
                            f"pacing floor (goal <= 2 x), {r.get('stalls_over_5ms')} stalls over 5 ms (goal 0), the "
                            f"hardware host {fmt_cpu(cpu)} of a core (goal < 40 %): {'met' if ok else 'not met'}.")
         out.append("")
+    ce = load("can_echo.json")
+    if ce:
+        out += ["## The floor of a device in another process: a bare echo over the rig's CAN (`bench/can_echo.py`)",
+                "", header(ce), "",
+                "One CAN FD frame per tick on the stack's pacer, answered at once by a child process that does "
+                "nothing else, the answer waited for until 0.6 of the period after the tick (the hardware host's "
+                "receive window); `busy`: extra spinning processes. A tick skipped by a late wake counts as "
+                "missing, as in the host's account.", "",
+                "| rate | echo | busy | missing | skipped ticks | RTT p50 / p99 / max [us] |",
+                "|---|---|---|---|---|---|"]
+        for r in ce["runs"]:
+            out.append(f"| {r['rate_hz']:g} Hz | {r.get('device', 'python')} | {r['busy']} | "
+                       f"{100 * r['missing_fraction']:.2f} % | "
+                       f"{r['skipped_ticks']} of {r['ticks']} | {r['rtt_p50_us']:.0f} / {r['rtt_p99_us']:.0f} / "
+                       f"{r['rtt_max_us']:.0f} |")
+        worst = max(r["missing_fraction"] for r in ce["runs"])
+        out += ["", f"In this run the echo missed at most {100 * worst:.1f} % of the ticks (the skipped ones are the "
+                    "sender's own late wakes); where `composed_hardware_fd` misses far more, most of them are the hardware host's and the virtual joint's own work, not the "
+                    "machine's (goal: at most 1 % at 3 kHz).", ""]
     lc = load("loop_latency_cia402.json")
     if lc:
         from loop_latency import table

@@ -240,7 +240,9 @@ class VirtualJoint:
                 if "counter" in vals:
                     self.counter = int(vals["counter"])
                 self._on_host_fields()
-                if "tau_m" in vals and not command_starts:
+                if "tau_m" in vals:
+                    # the period this command applies over is integrated now, so that the
+                    # next sync is answered at once (where the command is the sync, too)
                     self._advance_period()
             if fr is sync and not command_starts:
                 self._on_sync()
