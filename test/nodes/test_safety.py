@@ -8,6 +8,7 @@ Cycle counts are taken from message stamps (plant time), never from wall time.
 
 from __future__ import annotations
 
+import collections
 import signal
 import time
 from pathlib import Path
@@ -209,17 +210,19 @@ def test_lockstep_plant_trips_after_lockstep_timeout_and_goes_on_at_zero_torque(
     d = ros.wait_diag(PLANT, lambda d: d.get("safe_torque_off") is True, timeout=8.0,
                       what="the plant to report safe torque off")
     assert d["watchdog_trips"] == 1 and d["mode"] == "lockstep", d
-    motor = ros.snapshot(st.motor)
-    # the state the dead node never answered: what the plant re-publishes while it waits
-    # (the test may have missed the very last command, so it is not taken from the commands)
-    k_held = max(cycle(m) for t, m in motor if t < t_kill + 0.4 * timeout_s)
-    k_last_cmd = max(cycle(m) for _, m in ros.snapshot(st.cmds))
-    assert k_held - k_last_cmd in (1, 2), (k_held, k_last_cmd)
-    wait_for(lambda: st.last_cycle(st.motor) >= k_held + int(0.5 * RATE), 10.0, 0.05,
-             "the plant to go on after the trip")
+    # the plant goes on after the trip; by then the test's reader (which lags under load:
+    # seen 44 cycles behind the commands at the kill) has every command the dead node sent
+    wait_for(lambda: st.last_cycle(st.motor) >= max(cycle(m) for _, m in ros.snapshot(st.cmds)) + int(0.5 * RATE),
+             10.0, 0.05, "the plant to go on after the trip")
     assert st.plant.alive(), procs.describe()
-
     motor = ros.snapshot(st.motor)
+    k_last_cmd = max(cycle(m) for _, m in ros.snapshot(st.cmds))
+    # the state the dead node never answered: the plant re-publishes it every 50 ms while it
+    # waits, lockstep_timeout long; no other state is held that long without a trip
+    copies = collections.Counter(cycle(m) for _, m in motor)
+    k_held = max(copies, key=copies.get)
+    assert k_held - k_last_cmd in (1, 2), (k_held, k_last_cmd, copies.most_common(3))
+
     # the plant waited at k_held for lockstep_timeout (wall) before it went on
     first_after = min(t for t, m in motor if cycle(m) > k_held)
     print(f"lockstep: held cycle {k_held} for {first_after - t_kill:.3f} s wall after the kill")
