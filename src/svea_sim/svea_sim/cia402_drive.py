@@ -76,12 +76,12 @@ class Cia402VirtualJoint(VirtualJoint):
         self.modes = frozenset(int(m) for m in modes)
         self.state = "SWITCH ON DISABLED"
         self._cw_prev = 0
-        self._hb_on = False
         self.emcy_sent: list[int] = []
         self.local.add_read_callback(self._on_read)
         self.local.add_write_callback(self._on_write)
         super().__init__(bus, self._profile_from_od(), *args, **kwargs)
         self.enabled = False
+        self._tau_limit = self._torque_limit(self._raw(0x6072))
 
     # -- object dictionary ----------------------------------------------------------------------
     def _raw(self, index: int, sub: int = 0) -> int:
@@ -103,6 +103,17 @@ class Cia402VirtualJoint(VirtualJoint):
             (mode,) = struct.unpack("<b", data)
             if mode not in self.modes and mode != 0:
                 raise canopen.SdoAbortedError(0x06090030)   # value range of parameter exceeded
+        elif index == 0x6072:
+            self._tau_limit = self._torque_limit(struct.unpack("<H", data)[0])
+
+    def _torque_limit(self, permille: int) -> float:
+        """Max torque 0x6072 [per mille of the rated torque 0x6076, mNm] in Nm."""
+        return permille * self._raw(0x6076) * 1e-6
+
+    @property
+    def _beating(self) -> bool:
+        """canopen's heartbeat producer is running."""
+        return self.local.nmt._send_task is not None
 
     def mode_display(self) -> int:
         try:
@@ -164,12 +175,11 @@ class Cia402VirtualJoint(VirtualJoint):
                 if cmd == 0x81 or 0x1000 <= idx < 0x2000:
                     del self.local.data_store[idx]
             nmt.stop_heartbeat()
-            self._hb_on = False
             self.state = "SWITCH ON DISABLED"
             self._power_off()
+            self._tau_limit = self._torque_limit(self._raw(0x6072))
             nmt.send_command(0x82)        # boot-up message
             nmt.send_command(0x80)        # pre-operational: the heartbeat from 0x1017
-            self._hb_on = nmt._send_task is not None
             return
         was = nmt.state
         nmt.send_command(cmd)
@@ -186,15 +196,13 @@ class Cia402VirtualJoint(VirtualJoint):
     def heartbeat(self) -> None:
         """The heartbeat is canopen's producer; a loss (or silence) stops it."""
         nmt = self.local.nmt
-        off = self.faults.silent or getattr(self.faults, "heartbeat_loss", False)
-        if off and self._hb_on:
+        off = self.faults.silent or self.faults.heartbeat_loss
+        if off and self._beating:      # also one the host's write of 0x1017 started
             nmt.stop_heartbeat()
-            self._hb_on = False
-        elif not off and not self._hb_on and nmt.state != "INITIALISING":
+        elif not off and not self._beating and nmt.state != "INITIALISING":
             period = self._raw(0x1017)
             if period:
                 nmt.start_heartbeat(period)
-                self._hb_on = True
 
     # -- the 402 state machine --------------------------------------------------------------------
     def _on_host_fields(self) -> None:
@@ -245,7 +253,7 @@ class Cia402VirtualJoint(VirtualJoint):
 
     # -- the cycle --------------------------------------------------------------------------------
     def _advance(self) -> None:
-        limit = self._raw(0x6072) * self._raw(0x6076) * 1e-6
+        limit = self._tau_limit
         self.tau_m_cmd = min(max(self.tau_m_cmd, -limit), limit)
         super()._advance()
 
@@ -256,7 +264,7 @@ class Cia402VirtualJoint(VirtualJoint):
         return v
 
     def _on_sync(self) -> None:
-        if getattr(self.faults, "overcurrent", False):
+        if self.faults.overcurrent:
             self._enter_fault(EMCY_OVERCURRENT, 0x03)   # error register: generic + current
         super()._on_sync()
 
