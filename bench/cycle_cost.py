@@ -13,6 +13,8 @@ the composed cycle; against references in the same run:
 
 ``observer_us`` is what the online passivity observer (core/observer.py, reaction warn)
 adds to the chain per cycle, measured as the chain with it minus the chain without;
+``array_chain_with_observer_us`` is the same chain on one-element arrays
+(``ControllerChain(..., scalar=False)``): the baseline for the chain in floats;
 ``host_us`` what JointHost.step adds to the plant and the chain. ``composed_3khz`` sums
 the parts of one 3 kHz composed cycle with the publishes at the default publish_rate_hz
 (1 kHz: every third cycle) and gives it as a share of the 333 us period.
@@ -42,10 +44,11 @@ def best_of(fn, reps: int = 5) -> float:
     return best
 
 
-def chain_for(system: str, controller: str, split: bool, observer: bool = False):
+def chain_for(system: str, controller: str, split: bool, observer: bool = False, scalar: bool | None = None):
     """The chain of the composed cycle, or (``split``) the per-node baseline: a signal
     chain per controller, each computing every signal (as two separate nodes did);
-    ``observer``: with the torque node's passivity observer in the torque stage."""
+    ``observer``: with the torque node's passivity observer in the torque stage;
+    ``scalar=False``: on one-element arrays (the baseline for the chain in floats)."""
     from svea_control.core.observer import PassivityObserver
     from svea_control.runtime import ControllerChain, ImpedanceStage, SignalFrontEnd, TorqueStage
     from svea_sim.runner import load_setup
@@ -55,10 +58,10 @@ def chain_for(system: str, controller: str, split: bool, observer: bool = False)
     sp = sim.signal
     obs = PassivityObserver(1, sp.dt) if observer else None
     ch = ControllerChain(ImpedanceStage(sim.impedance), sp, TorqueStage(sim.torque, sp.dt, observer=obs), sp,
-                         s.scenario.q_d_ns, 1)
+                         s.scenario.q_d_ns, 1, scalar=scalar)
     if split:
-        ch.front = SignalFrontEnd(sp, 1)
-        ch.front_imp = SignalFrontEnd(sp, 1)
+        ch.front = SignalFrontEnd(sp, 1, scalar=ch.scalar)
+        ch.front_imp = SignalFrontEnd(sp, 1, scalar=ch.scalar)
     return s, sim, ch
 
 
@@ -207,13 +210,16 @@ def main() -> int:
         _, _, shared = chain_for(system, ctl, split=False)
         _, _, split = chain_for(system, ctl, split=True)
         _, _, with_obs = chain_for(system, ctl, split=False, observer=True)
+        _, _, arrays = chain_for(system, ctl, split=False, observer=True, scalar=False)
         t_shared = best_of(lambda: per_cycle(shared.update, rs))
         t_split = best_of(lambda: per_cycle(split.update, rs))
         t_obs = best_of(lambda: per_cycle(with_obs.update, rs))
+        t_arr = best_of(lambda: per_cycle(arrays.update, rs))
         rows.append({"controller": ctl, "chain_us": t_shared * 1e6, "two_chains_us": t_split * 1e6,
                      "ratio_to_two_chains": t_shared / t_split, "numpy_ops_equivalent": t_shared / floor,
                      "chain_with_observer_us": t_obs * 1e6, "observer_us": (t_obs - t_shared) * 1e6,
-                     "observer_numpy_ops": (t_obs - t_shared) / floor})
+                     "observer_numpy_ops": (t_obs - t_shared) / floor,
+                     "array_chain_with_observer_us": t_arr * 1e6, "ratio_to_array_chain": t_obs / t_arr})
     s, sim, _ = chain_for(*LAWS[0], split=False)
     from svea_sim.joint import SimulatedJoint
     j = SimulatedJoint(sim.plant, sim.signal.rate_hz, s.scenario.q0, encoder_resolution=4.8e-6,
@@ -250,7 +256,9 @@ def main() -> int:
         print(f"{r['controller']:22s} chain {r['chain_us']:5.1f} us  two chains {r['two_chains_us']:5.1f} us  "
               f"ratio {r['ratio_to_two_chains']:.2f}  = {r['numpy_ops_equivalent']:.0f} numpy ops; "
               f"with the publishes {r['chain_us'] + t_pub * 1e6:.1f} us; the observer adds "
-              f"{r['observer_us']:.1f} us ({r['observer_numpy_ops']:.0f} numpy ops)")
+              f"{r['observer_us']:.1f} us ({r['observer_numpy_ops']:.0f} numpy ops); with it "
+              f"{r['chain_with_observer_us']:.1f} us against {r['array_chain_with_observer_us']:.1f} us on "
+              f"arrays (ratio {r['ratio_to_array_chain']:.2f})")
     return 0
 
 

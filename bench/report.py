@@ -123,13 +123,17 @@ def main() -> int:
                    f"{100 * cc['composed_3khz']['share_of_period']:.0f} % of the period, measured warm in one "
                    "process (the running node costs more: bench/loop_latency.py)."] if "composed_3khz" in cc else []),
                 "",
+                "The chain runs in floats for one joint; the last two columns hold it, with the observer, "
+                "against the same chain on one-element arrays (`scalar=False`) in the same run.", "",
                 "| controller | chain [us] | two per-node chains [us] | ratio | chain + publishes [us] | "
-                "passivity observer adds [us] |",
-                "|---|---|---|---|---|---|"]
+                "passivity observer adds [us] | with the observer, on arrays [us] | ratio to arrays |",
+                "|---|---|---|---|---|---|---|---|"]
         for r in cc["chains"]:
             obs = f"{r['observer_us']:.1f} ({r['observer_numpy_ops']:.0f} numpy ops)" if "observer_us" in r else "-"
+            arr = (f"{r['chain_with_observer_us']:.1f} vs {r['array_chain_with_observer_us']:.1f} | "
+                   f"{r['ratio_to_array_chain']:.2f}") if "array_chain_with_observer_us" in r else "- | -"
             out.append(f"| {r['controller']} | {r['chain_us']:.1f} | {r['two_chains_us']:.1f} | "
-                       f"{r['ratio_to_two_chains']:.2f} | {r['chain_us'] + cc['publishes_4_us']:.1f} | {obs} |")
+                       f"{r['ratio_to_two_chains']:.2f} | {r['chain_us'] + cc['publishes_4_us']:.1f} | {obs} | {arr} |")
         out.append("")
     lr = load("loop_latency_recorded.json")
     if lr:

@@ -130,7 +130,7 @@ def test_a_law_reads_no_signal_it_does_not_declare(system, controller):
         tq = TorqueStage(make_torque_controller(s.actuator, c.torque), c.signal.dt)
         chain = ControllerChain(imp, c.signal, tq, c.signal, lambda ns: np.array([0.05]), 1)
         if full:
-            chain.front = SignalFrontEnd(c.signal, 1)
+            chain.front = SignalFrontEnd(c.signal, 1, scalar=chain.scalar)
         rng = np.random.default_rng(3)
         taus = []
         for k in range(400):

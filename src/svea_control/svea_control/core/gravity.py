@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Protocol
 
 import numpy as np
@@ -22,12 +23,14 @@ class GravityModel(Protocol):
 
 class NoGravity:
     """tau_g = 0 (the gravity-free examples of Sec. V).  Returns one read-only zero
-    array per shape (no allocation per cycle)."""
+    array per shape (no allocation per cycle), and 0.0 for a float."""
 
     def __init__(self) -> None:
         self._zeros: dict[tuple[int, ...], np.ndarray] = {}
 
     def _z(self, q: np.ndarray) -> np.ndarray:
+        if type(q) is float:
+            return 0.0
         shape = q.shape if isinstance(q, np.ndarray) else np.shape(q)
         z = self._zeros.get(shape)
         if z is None:
@@ -46,18 +49,25 @@ class NoGravity:
 
 
 class PendulumGravity:
-    """Per-joint pendulum tau_g = m*g*l*sin(q), q = 0 hanging down."""
+    """Per-joint pendulum tau_g = m*g*l*sin(q), q = 0 hanging down (a float q: one joint)."""
 
     def __init__(self, m: np.ndarray, l: np.ndarray, g: float = 9.81) -> None:
         self.mgl = np.asarray(m, dtype=float) * np.asarray(l, dtype=float) * float(g)
+        self._mgl1 = float(self.mgl.reshape(-1)[0]) if self.mgl.size == 1 else float("nan")
 
     def tau_g(self, q: np.ndarray) -> np.ndarray:
+        if type(q) is float:
+            return self._mgl1 * math.sin(q)
         return self.mgl * np.sin(q)
 
     def tau_g_dot(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        if type(q) is float:
+            return self._mgl1 * math.cos(q) * qdot
         return self.mgl * np.cos(q) * qdot
 
     def tau_g_ddot(self, q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray) -> np.ndarray:
+        if type(q) is float:
+            return self._mgl1 * (math.cos(q) * qddot - math.sin(q) * qdot * qdot)
         return self.mgl * (np.cos(q) * qddot - np.sin(q) * qdot * qdot)
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .gravity import GravityModel, NoGravity
-from .params import ImpedanceGains
+from .params import ImpedanceGains, as_gain
 
 
 class ImpedanceController:
@@ -13,6 +13,9 @@ class ImpedanceController:
 
     Also returns d(tau_d)/dt = -K_p qdot - K_d qddot + d(tau_g)/dt for q_d piecewise
     constant; this is the term whose K_d*qddot part the SEA TC-DF amplifies by L_d (36).
+
+    For one joint the gains are held as floats, so that the law takes and returns
+    floats (a scalar chain) as well as arrays.
     """
 
     def __init__(self, gains: ImpedanceGains, gravity: GravityModel | None = None) -> None:
@@ -26,7 +29,13 @@ class ImpedanceController:
     @gains.setter
     def gains(self, gains: ImpedanceGains) -> None:
         self._gains = gains
-        self._neg_K_p = -gains.K_p   # (-K_p) qdot is what -K_p * qdot evaluates, once per gain set
+        self._K_p, self._K_d = as_gain(gains.K_p), as_gain(gains.K_d)
+        self._neg_K_p = -self._K_p   # (-K_p) qdot is what -K_p * qdot evaluates, once per gain set
+
+    @property
+    def K_p(self) -> np.ndarray | float:
+        """K_p as the law evaluates it: a float for one joint, else the array."""
+        return self._K_p
 
     def set_gains(self, gains: ImpedanceGains) -> None:
         """Swap gains at a cycle boundary (the law is static: no state to carry)."""
@@ -36,7 +45,7 @@ class ImpedanceController:
 
     def tau_pd(self, q: np.ndarray, qdot: np.ndarray, q_d: np.ndarray) -> np.ndarray:
         """The PD part tau_pd of (6)."""
-        return self.gains.K_p * (q_d - q) - self.gains.K_d * qdot
+        return self._K_p * (q_d - q) - self._K_d * qdot
 
     def tau_d(self, q: np.ndarray, qdot: np.ndarray, q_d: np.ndarray) -> np.ndarray:
         """Desired joint torque (6)."""
@@ -44,4 +53,4 @@ class ImpedanceController:
 
     def tau_d_dot(self, q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray) -> np.ndarray:
         """Time derivative of (6) with q_d held constant."""
-        return self._neg_K_p * qdot - self.gains.K_d * qddot + self.gravity.tau_g_dot(q, qdot)
+        return self._neg_K_p * qdot - self._K_d * qddot + self.gravity.tau_g_dot(q, qdot)

@@ -8,6 +8,7 @@ naming the offending parameter; there is no silent fallback.
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 from dataclasses import dataclass, field, fields
 from typing import Any, Iterable, Literal, Mapping
 
@@ -57,6 +58,18 @@ def as_joint_array(name: str, value: ArrayLike, n: int | None = None) -> np.ndar
         idx = int(np.flatnonzero(bad)[0])
         raise ConfigError(f"{name}[{idx}]", f"must be finite, got {float(arr[idx])!r}")
     return arr.copy()
+
+
+def as_gain(value: np.ndarray) -> np.ndarray | float:
+    """A per-joint vector as a control law evaluates it: a float for one joint, so that
+    the law takes and returns floats (the scalar chain) as well as arrays; else the
+    array itself."""
+    return float(value[0]) if value.size == 1 else value
+
+
+def law_view(obj: Any, names: Iterable[str]) -> SimpleNamespace:
+    """The per-joint fields ``names`` of a parameter object through :func:`as_gain`."""
+    return SimpleNamespace(**{k: as_gain(getattr(obj, k)) for k in names})
 
 
 def check_range(

@@ -3,6 +3,9 @@ differentiation, discretised first-order low-pass filters, saturation.
 
 All blocks act element-wise on arrays of shape ``(N,)`` and keep their state
 between calls; ``reset`` re-initialises them at a given value (bumpless start).
+Built with ``scalar=True`` (one joint) they take and return Python floats: the same
+arithmetic in the same order, so the same IEEE results, at a tenth of the cost of
+numpy calls on one-element arrays.
 """
 
 from __future__ import annotations
@@ -19,7 +22,9 @@ ARCSEC = math.pi / (180.0 * 3600.0)
 
 
 def quantize(x: np.ndarray, resolution: float) -> np.ndarray:
-    """Round to the nearest multiple of ``resolution`` (no-op for 0)."""
+    """Round to the nearest multiple of ``resolution`` (no-op for 0); a float in, a float out."""
+    if type(x) is float:
+        return quantize_float(x, resolution)
     if resolution <= 0.0:
         return np.asarray(x, dtype=float)
     return np.rint(np.asarray(x) / resolution) * resolution  # rint == round(x, 0), without its wrapper
@@ -37,20 +42,28 @@ def quantize_float(x: float, resolution: float) -> float:
 
 
 def saturate(x: np.ndarray, limit: np.ndarray) -> np.ndarray:
-    """Symmetric saturation to +-limit (motor torque limit, Table II)."""
+    """Symmetric saturation to +-limit (motor torque limit, Table II); floats or arrays."""
+    if type(x) is float:
+        return min(max(x, -limit), limit)
     return np.minimum(np.maximum(x, -limit), limit)  # == np.clip, at a third of its per-call cost
+
+
+def _one(value: np.ndarray | float) -> float:
+    """The one value of a scalar block's reset argument (a float or a 1-element array)."""
+    return float(value) if type(value) is float else float(np.asarray(value, dtype=float).reshape(-1)[0])
 
 
 class LowPass:
     """First-order low-pass y' = 2*pi*fc*(x - y), discretised exactly for a
     zero-order-held input: y_k = y_{k-1} + a (x_k - y_{k-1}), a = 1 - exp(-2 pi fc T).
 
-    ``fc=None`` makes it a pass-through.
+    ``fc=None`` makes it a pass-through.  ``scalar``: one joint, in floats.
     """
 
-    def __init__(self, fc: float | None, dt: float, n: int) -> None:
+    def __init__(self, fc: float | None, dt: float, n: int, scalar: bool = False) -> None:
         self.set_cutoff(fc, dt)
-        self.y = np.zeros(n)
+        self.scalar = scalar
+        self.y = 0.0 if scalar else np.zeros(n)
         self._primed = False
 
     def set_cutoff(self, fc: float | None, dt: float) -> None:
@@ -59,7 +72,8 @@ class LowPass:
         self.alpha = 1.0 if fc is None else 1.0 - math.exp(-2.0 * math.pi * fc * dt)
 
     def reset(self, value: np.ndarray | float = 0.0) -> None:
-        self.y = np.broadcast_to(np.asarray(value, dtype=float), self.y.shape).copy()
+        self.y = (_one(value) if self.scalar
+                  else np.broadcast_to(np.asarray(value, dtype=float), self.y.shape).copy())
         self._primed = True
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
@@ -75,17 +89,20 @@ class LowPass:
 class Differentiator:
     """Backward difference (x_k - x_{k-1}) / T, zero on the first sample."""
 
-    def __init__(self, dt: float, n: int) -> None:
+    def __init__(self, dt: float, n: int, scalar: bool = False) -> None:
         self.dt = dt
-        self.prev = np.zeros(n)
+        self.scalar = scalar
+        self.prev = 0.0 if scalar else np.zeros(n)
         self._primed = False
 
     def reset(self, value: np.ndarray | float = 0.0) -> None:
-        self.prev = np.broadcast_to(np.asarray(value, dtype=float), self.prev.shape).copy()
+        self.prev = (_one(value) if self.scalar
+                     else np.broadcast_to(np.asarray(value, dtype=float), self.prev.shape).copy())
         self._primed = True
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        x = np.array(x, dtype=float)   # a copy: the caller may change its array later
+        if not self.scalar:
+            x = np.array(x, dtype=float)   # a copy: the caller may change its array later
         if not self._primed:
             self.reset(x)
         d = (x - self.prev) / self.dt
@@ -97,9 +114,9 @@ class FilteredDerivative:
     """Differentiator followed by a first-order low-pass (the filtered numerical
     derivative of Fig. 11)."""
 
-    def __init__(self, fc: float | None, dt: float, n: int) -> None:
-        self.diff = Differentiator(dt, n)
-        self.lpf = LowPass(fc, dt, n)
+    def __init__(self, fc: float | None, dt: float, n: int, scalar: bool = False) -> None:
+        self.diff = Differentiator(dt, n, scalar)
+        self.lpf = LowPass(fc, dt, n, scalar)
 
     def reset(self, x0: np.ndarray | float = 0.0, xdot0: np.ndarray | float = 0.0) -> None:
         self.diff.reset(x0)
@@ -111,7 +128,8 @@ class FilteredDerivative:
 
 @dataclass(slots=True)
 class JointEstimate:
-    """Signals a controller uses (subscript c in Fig. 11), shape (N,) each."""
+    """Signals a controller uses (subscript c in Fig. 11), shape (N,) each (floats for a
+    scalar chain)."""
 
     q: np.ndarray
     qdot: np.ndarray
@@ -131,25 +149,33 @@ class SignalChain:
 
     ``optional`` names which of ``thetadot`` and ``tau_j_dot`` are computed (a law
     that reads neither saves their filters each cycle); the others are zero.
+    ``scalar`` (``n`` = 1): floats in, a :class:`JointEstimate` of floats out.
     """
 
     OPTIONAL = ("thetadot", "tau_j_dot")
 
-    def __init__(self, params: SignalChainParams, n: int, optional: tuple[str, ...] | frozenset[str] = OPTIONAL) -> None:
+    def __init__(self, params: SignalChainParams, n: int, optional: tuple[str, ...] | frozenset[str] = OPTIONAL,
+                 scalar: bool = False) -> None:
         unknown = set(optional) - set(self.OPTIONAL)
         if unknown:
             raise ValueError(f"optional signals: unknown {sorted(unknown)}; expected a subset of {self.OPTIONAL}")
         self.params = params
         dt = params.dt
+        if scalar and n != 1:
+            raise ValueError(f"a scalar signal chain is for one joint, got n = {n}")
         self.n = n
+        self.scalar = scalar
         self._want_thetadot = "thetadot" in optional
         self._want_tau_j_dot = "tau_j_dot" in optional
-        self._zero = np.zeros(n)
-        self._zero.flags.writeable = False
-        self._qdot = FilteredDerivative(params.fc_qdot, dt, n)
-        self._qddot = FilteredDerivative(params.fc_qddot, dt, n)
-        self._thetadot = FilteredDerivative(params.fc_thetadot, dt, n)
-        self._tau_j_dot = FilteredDerivative(params.fc_tau_j_dot, dt, n)
+        if scalar:
+            self._zero = 0.0
+        else:
+            self._zero = np.zeros(n)
+            self._zero.flags.writeable = False
+        self._qdot = FilteredDerivative(params.fc_qdot, dt, n, scalar)
+        self._qddot = FilteredDerivative(params.fc_qddot, dt, n, scalar)
+        self._thetadot = FilteredDerivative(params.fc_thetadot, dt, n, scalar)
+        self._tau_j_dot = FilteredDerivative(params.fc_tau_j_dot, dt, n, scalar)
 
     def set_params(self, params: SignalChainParams) -> None:
         """Change the filter cut-offs at a cycle boundary, keeping every filter's
@@ -166,7 +192,7 @@ class SignalChain:
 
     def reset(self, q: np.ndarray, theta: np.ndarray, tau_j: np.ndarray) -> None:
         """Start at rest at the given measured values (no derivative kick)."""
-        z = np.zeros(self.n)
+        z = 0.0 if self.scalar else np.zeros(self.n)
         self._qdot.reset(quantize(q, self.params.encoder_resolution), z)
         self._qddot.reset(z, z)
         self._thetadot.reset(quantize(theta, self.params.encoder_resolution), z)

@@ -6,6 +6,12 @@ the q' and q'' cut-offs): the signals are then computed once per cycle.  When a
 change makes them differ, the impedance law gets its own copy of the chain
 (with the filter states at the moment of the split, so no signal jumps) and
 keeps it.
+
+For one joint the chain runs in floats (``scalar``): the reading is taken out of its
+arrays once, the signal chain, both laws and the observer run on Python floats (the
+same code and the same IEEE operations as on arrays, at a fraction of the cost of
+numpy calls on one-element arrays), and tau_d, its derivative and tau_m go back into
+arrays.
 """
 
 from __future__ import annotations
@@ -31,7 +37,8 @@ def same_impedance_signals(a: SignalChainParams, b: SignalChainParams) -> bool:
 
 @dataclass(slots=True)
 class ChainOutput:
-    """What one cycle of the chain produced (arrays of shape (N,))."""
+    """What one cycle of the chain produced (arrays of shape (N,); ``est`` holds floats
+    when the chain is scalar)."""
 
     est: JointEstimate
     q_d: np.ndarray
@@ -49,30 +56,37 @@ class ControllerChain:
     :param torque: the torque stage, with ``torque_signal``; None: the impedance law alone
         (the impedance node by topic: tau_d, no command);
     :param q_d: the desired position in force at a stamp (e.g. a
-        :class:`~svea_control.runtime.stages.SetpointSchedule`'s ``at``).
+        :class:`~svea_control.runtime.stages.SetpointSchedule`'s ``at``);
+    :param scalar: run in floats (default: for one joint); False keeps the arrays.
     """
 
     def __init__(self, impedance: ImpedanceStage | ExternalTauD, impedance_signal: SignalChainParams | None,
                  torque: TorqueStage | None, torque_signal: SignalChainParams | None,
-                 q_d: Callable[[int], np.ndarray] | None, n: int) -> None:
+                 q_d: Callable[[int], np.ndarray] | None, n: int, scalar: bool | None = None) -> None:
         self.impedance, self.torque, self.q_d = impedance, torque, q_d
         self.external = isinstance(impedance, ExternalTauD)
         self.n = n
+        self.scalar = sc = (n == 1) if scalar is None else bool(scalar)
+        if sc and n != 1:
+            raise ValueError(f"a scalar chain is for one joint, got n = {n}")
+        for stage in (impedance, torque):
+            if isinstance(stage, (ImpedanceStage, TorqueStage)):
+                stage.scalar = sc
         self._zero = np.zeros(n)
         if torque is None:   # the impedance law alone: (6) reads q, q' and q'' only
             if self.external or impedance_signal is None or q_d is None:
                 raise ValueError("an impedance-only chain needs the impedance stage, its signals and q_d")
             self.impedance_signal = impedance_signal
-            self.front = SignalFrontEnd(impedance_signal, n, ())
+            self.front = SignalFrontEnd(impedance_signal, n, (), sc)
             self.front_imp = None
             return
         if self.external:   # split: tau_d comes from another process; only the torque loop's signals here
             impedance_signal = torque_signal
         # the torque law's optional signals only; the impedance law reads q, q', q''
-        self.front = SignalFrontEnd(torque_signal, n, torque.ctrl.signals)
+        self.front = SignalFrontEnd(torque_signal, n, torque.ctrl.signals, sc)
         self.impedance_signal = impedance_signal
         self.front_imp: SignalFrontEnd | None = (None if same_impedance_signals(impedance_signal, torque_signal)
-                                                 else SignalFrontEnd(impedance_signal, n, ()))
+                                                 else SignalFrontEnd(impedance_signal, n, (), sc))
 
     @property
     def shared(self) -> bool:
@@ -111,9 +125,17 @@ class ControllerChain:
             if self.front_imp is None:
                 self.front_imp = self.front.fork(self.impedance_signal)
             self.front_imp.restart()
+        q_d = self.q_d(r.stamp_ns)
+        if self.scalar:
+            q, tau_j = float(r.q[0]), float(r.tau_j[0])
+            est = self.front.update(q, float(r.theta[0]), tau_j)
+            est_i = est if self.front_imp is None else self.front_imp.update(q, 0.0, tau_j)
+            q_d1 = float(q_d[0])
+            tau_d, tau_d_dot = imp.update(est_i, q_d1)
+            tau_m = tq.update(est, tau_d, tau_d_dot, q_d1, imp.K_p)   # q_d, K_p: for the observer
+            return ChainOutput(est, q_d, np.array((tau_d,)), np.array((tau_d_dot,)), np.array((tau_m,)))
         est = self.front.update(r.q, r.theta, r.tau_j)
         est_i = est if self.front_imp is None else self.front_imp.update(r.q, self._zero, r.tau_j)
-        q_d = self.q_d(r.stamp_ns)
         tau_d, tau_d_dot = imp.update(est_i, q_d)
         tau_m = tq.update(est, tau_d, tau_d_dot, q_d, imp.gains.K_p)   # q_d, K_p: for the observer
         return ChainOutput(est, q_d, tau_d, tau_d_dot, tau_m)
@@ -127,8 +149,12 @@ class ControllerChain:
             self.impedance_signal = s_i
         if imp.restart_chain:
             self.front.restart()
-        est = self.front.update(r.q, self._zero, r.tau_j)
         q_d = self.q_d(r.stamp_ns)
+        if self.scalar:
+            est = self.front.update(float(r.q[0]), 0.0, float(r.tau_j[0]))
+            tau_d, tau_d_dot = imp.update(est, float(q_d[0]))
+            return ChainOutput(est, q_d, np.array((tau_d,)), np.array((tau_d_dot,)), None)
+        est = self.front.update(r.q, self._zero, r.tau_j)
         tau_d, tau_d_dot = imp.update(est, q_d)
         return ChainOutput(est, q_d, tau_d, tau_d_dot, None)
 
@@ -139,9 +165,15 @@ class ControllerChain:
         s_t = tq.begin()
         if s_t is not None:
             self.front.set_params(s_t)
-        est = self.front.update(r.q, r.theta, r.tau_j)
+        if self.scalar:
+            est = self.front.update(float(r.q[0]), float(r.theta[0]), float(r.tau_j[0]))
+        else:
+            est = self.front.update(r.q, r.theta, r.tau_j)
         ref = self.impedance.at(r.stamp_ns)
         if ref is None:
             return ChainOutput(est, self._zero, self._zero, self._zero, None)
         tau_d, tau_d_dot, q_d = ref
+        if self.scalar:
+            tau_m = tq.update(est, float(tau_d[0]), float(tau_d_dot[0]), float(q_d[0]))
+            return ChainOutput(est, q_d, tau_d, tau_d_dot, np.array((tau_m,)))
         return ChainOutput(est, q_d, tau_d, tau_d_dot, tq.update(est, tau_d, tau_d_dot, q_d))

@@ -13,13 +13,13 @@ from ..core.signals import JointEstimate, SignalChain
 
 class SignalFrontEnd:
     """A :class:`~svea_control.core.signals.SignalChain` that starts itself at rest at
-    the first sample it sees, and after :meth:`restart`."""
+    the first sample it sees, and after :meth:`restart` (``scalar``: one joint, in floats)."""
 
     def __init__(self, params: SignalChainParams, n: int,
-                 optional: tuple[str, ...] | frozenset[str] = SignalChain.OPTIONAL) -> None:
+                 optional: tuple[str, ...] | frozenset[str] = SignalChain.OPTIONAL, scalar: bool = False) -> None:
         self.params = params
         self.n = n
-        self.chain = SignalChain(params, n, optional)
+        self.chain = SignalChain(params, n, optional, scalar)
         self.primed = False
 
     def set_params(self, params: SignalChainParams) -> None:

@@ -10,6 +10,7 @@ thread, the offline simulator -- calls ``begin`` and ``update`` once per cycle.
 
 from __future__ import annotations
 
+import math
 import threading
 from dataclasses import dataclass
 from typing import Generic, TypeVar
@@ -77,7 +78,7 @@ class TorqueStage:
         self.requests = _Requests()
         self.counts = {"nonfinite_output": 0, "passivity_stops": 0}
         self._gains: TorqueGains | None = None
-        self._zero = np.zeros(ctrl.actuator.n)
+        self._zero: np.ndarray | float = np.zeros(ctrl.actuator.n)
         #: the online passivity observer (core/observer.py), fed when ``update`` gets q_d;
         #: ``K_p`` is the impedance stiffness it assumes when ``update`` is not given one
         self.observer = observer
@@ -86,6 +87,15 @@ class TorqueStage:
     @property
     def gains(self) -> TorqueGains:
         return self.ctrl.gains
+
+    @property
+    def scalar(self) -> bool:
+        """True while the stage takes and returns floats (a scalar chain, one joint)."""
+        return type(self._zero) is float
+
+    @scalar.setter
+    def scalar(self, on: bool) -> None:
+        self._zero = 0.0 if on else np.zeros(self.ctrl.actuator.n)
 
     def begin(self) -> SignalChainParams | None:
         """Start a cycle: take requests and handed-over tuning; returns the new
@@ -115,7 +125,9 @@ class TorqueStage:
         or disables the law (``stop``, latched until enabled again)."""
         obs = self.observer
         if obs is not None and q_d is not None:
-            obs.observe(est.q, est.qdot, est.tau_j, q_d, self.K_p if K_p is None else K_p)
+            if K_p is None:
+                K_p = float(self.K_p[0]) if type(q_d) is float else self.K_p
+            obs.observe(est.q, est.qdot, est.tau_j, q_d, K_p)
             if obs.stop_requested:
                 obs.stop_requested = False
                 if self.enabled:
@@ -131,7 +143,7 @@ class TorqueStage:
         if not self.enabled:
             return self._zero
         tau_m = self.ctrl.step(inp, self.dt)
-        if not np.isfinite(tau_m).all():
+        if not (math.isfinite(tau_m) if type(tau_m) is float else np.isfinite(tau_m).all()):
             self.counts["nonfinite_output"] += 1
             self.ctrl.reset()
             return self._zero
@@ -150,11 +162,25 @@ class ImpedanceStage:
         self.tuning: Handover[Tuning[ImpedanceGains]] = Handover()
         self.requests = _Requests()
         self.restart_chain = False  # set by begin() when a reset asks the signal chain to start over
-        self._zero = np.zeros(law.gains.n)
+        self._zero: np.ndarray | float = np.zeros(law.gains.n)
 
     @property
     def gains(self) -> ImpedanceGains:
         return self.law.gains
+
+    @property
+    def scalar(self) -> bool:
+        """True while the stage takes and returns floats (a scalar chain, one joint)."""
+        return type(self._zero) is float
+
+    @scalar.setter
+    def scalar(self, on: bool) -> None:
+        self._zero = 0.0 if on else np.zeros(self.law.gains.n)
+
+    @property
+    def K_p(self) -> np.ndarray | float:
+        """The stiffness in force, as the law evaluates it (a float for one joint)."""
+        return self.law.K_p
 
     def begin(self) -> SignalChainParams | None:
         """Start a cycle: take requests and tuning; returns new signal parameters or None."""

@@ -6,6 +6,10 @@ so that the same code serves the discrete controller (``step``, exponential-Eule
 integration at the control period, anti-windup, saturation) and the ideal
 continuous-rate simulation of Sec. V-A (the simulator integrates ``x`` with the
 plant).
+
+The law reads its gains and the actuator through ``_g`` and ``_a``: floats for one
+joint, so that the same law code runs on the floats of a scalar chain (``step`` with a
+float tau_d) and on arrays (the ideal simulation, the sampled check).
 """
 
 from __future__ import annotations
@@ -17,8 +21,15 @@ from typing import ClassVar
 import numpy as np
 
 from ..gravity import GravityModel, NoGravity
-from ..params import ActuatorParams, ConfigError, TorqueGains
+from ..params import ActuatorParams, ConfigError, TorqueGains, law_view
 from ..signals import JointEstimate, saturate
+
+GAIN_FIELDS = ("L_d", "L_p", "L_i", "P_w", "I_w")
+ACTUATOR_FIELDS = ("B", "K_j", "D_j", "tau_m_max")
+
+
+def _sign(v: float) -> int:
+    return (v > 0.0) - (v < 0.0)
 
 
 @dataclass(slots=True)
@@ -53,16 +64,29 @@ class TorqueController(ABC):
     def __init__(self, actuator: ActuatorParams, gains: TorqueGains,
                  gravity: GravityModel | None = None) -> None:
         self.actuator = actuator
+        self._a = law_view(actuator, ACTUATOR_FIELDS)
         self._check_gains(gains)
         self.gains = gains
         self.gravity: GravityModel = gravity if gravity is not None else NoGravity()
         n = actuator.n
-        self.x = np.zeros((len(self.state_names), n))
+        self._x: np.ndarray | list[float] = np.zeros((len(self.state_names), n))
         self._int_rows = [self.state_names.index(s) for s in self.integrator_states]
         self.tau_m_unsat = np.zeros(n)
         self.saturated = np.zeros(n, dtype=bool)
         self._h_key: tuple | None = None
-        self._h = np.zeros_like(self.x)
+        self._h = np.zeros_like(self._x)
+        self._h_list: list[float] = []
+
+    @property
+    def x(self) -> np.ndarray:
+        """The law's states, shape (len(state_names), N) (a copy while a scalar chain
+        steps the law: assign to it, do not write into it)."""
+        x = self._x
+        return np.array(x)[:, None] if type(x) is list else x
+
+    @x.setter
+    def x(self, value: np.ndarray) -> None:
+        self._x = np.array(value, dtype=float)
 
     @property
     def gains(self) -> TorqueGains:
@@ -71,7 +95,8 @@ class TorqueController(ABC):
     @gains.setter
     def gains(self, gains: TorqueGains) -> None:
         self._gains = gains
-        self._lcB = gains.load_comp * self.actuator.B   # the B qddot compensation gain, once per gain set
+        self._g = law_view(gains, GAIN_FIELDS)
+        self._lcB = gains.load_comp * self._a.B   # the B qddot compensation gain, once per gain set
 
     # -- validation -------------------------------------------------------------------
     def _check_gains(self, gains: TorqueGains) -> None:
@@ -105,32 +130,77 @@ class TorqueController(ABC):
     def tau_g_ddot(self, est: JointEstimate) -> np.ndarray:
         """Second time derivative of tau_g, or 0 when the feed-forward is off."""
         if not self.gains.gravity_ff:
-            return np.zeros_like(est.q)
+            return 0.0 if type(est.q) is float else np.zeros_like(est.q)
         return self.gravity.tau_g_ddot(est.q, est.qdot, est.qddot)
 
     # -- discrete controller ---------------------------------------------------------------
     def reset(self) -> None:
         """Zero all integrator and filter states."""
-        self.x[:] = 0.0
+        x = self._x
+        if type(x) is list:
+            self._x = [0.0] * len(x)
+        else:
+            x[:] = 0.0
+
+    def _rows(self, x: np.ndarray | list[float], *rows: np.ndarray | float) -> np.ndarray | list[float]:
+        """The state derivative's rows, in the representation of ``x``."""
+        if type(x) is list:
+            return list(rows)
+        dx = np.empty_like(x)   # row fill: a third of np.stack's cost
+        for i, r in enumerate(rows):
+            dx[i] = r
+        return dx
 
     def step(self, inp: TorqueLoopInput, dt: float) -> np.ndarray:
         """Compute the saturated motor torque for this cycle and advance the state by ``dt``.
 
         Anti-windup: an integrator is frozen on the joints whose output saturates
         while its input would push further into saturation (conditional integration).
+
+        A float tau_d (a scalar chain, one joint) steps the law in floats and returns a
+        float; the same operations in the same order as on arrays.
         """
-        tau_u = self.output(self.x, inp)
+        if type(inp.tau_d) is float:
+            return self._step_scalar(inp, dt)
+        x = self._x
+        if type(x) is list:
+            x = self._x = np.array(x)[:, None]
+        tau_u = self.output(x, inp)
         tau = saturate(tau_u, self.actuator.tau_m_max)
-        xdot = self.derivative(self.x, inp)
+        xdot = self.derivative(x, inp)
         sat = tau != tau_u
         if sat.any():   # (the method: a third of np.any's per-call cost)
             for r in self._int_rows:
                 push = sat & (np.sign(xdot[r]) == np.sign(tau_u))
                 xdot[r] = np.where(push, 0.0, xdot[r])
-        self.x = self.x + self.step_weights(dt) * xdot
+        self._x = x + self.step_weights(dt) * xdot
         self.tau_m_unsat = tau_u
         self.saturated = sat
         return tau
+
+    def _step_scalar(self, inp: TorqueLoopInput, dt: float) -> float:
+        x = self._x
+        if type(x) is not list:
+            x = self._x = [float(v) for v in x[:, 0]]
+        tau_u = self.output(x, inp)
+        lim = self._a.tau_m_max
+        tau = min(max(tau_u, -lim), lim)
+        xdot = self.derivative(x, inp)
+        sat = tau != tau_u
+        if sat:
+            s_u = _sign(tau_u)
+            for r in self._int_rows:
+                if _sign(xdot[r]) == s_u:
+                    xdot[r] = 0.0
+        hk = self._h_key
+        if hk is None or hk[0] != dt or hk[1] is not self.gains or hk[2] is not self.actuator:
+            self.step_weights(dt)
+        h = self._h_list
+        self._x = [xi + hi * di for xi, hi, di in zip(x, h, xdot)]
+        self.tau_m_unsat = tau_u
+        self.saturated = sat
+        return tau
+
 
     def step_weights(self, dt: float) -> np.ndarray:
         """Exponential-Euler weights h = (1 - exp(-a dt)) / a (dt where a = 0), per state.
@@ -143,6 +213,8 @@ class TorqueController(ABC):
         with np.errstate(divide="ignore", invalid="ignore"):
             self._h = np.where(a > 0.0, -np.expm1(-a * dt) / np.where(a > 0.0, a, 1.0), dt)
         self._h_key = (dt, self.gains, self.actuator)
+        if self._h.shape[1] == 1:
+            self._h_list = [float(v) for v in self._h[:, 0]]
         return self._h
 
     # -- runtime tuning ----------------------------------------------------------------------
@@ -158,20 +230,26 @@ class TorqueController(ABC):
         if inp is None or self.bumpless_state is None:
             self.gains = gains
             return
-        before = self.output(self.x, inp)
+        x = self._x
+        before = self.output(x, inp)
         self.gains = gains
-        after = self.output(self.x, inp)
+        after = self.output(x, inp)
         r = self.state_names.index(self.bumpless_state)
         k = self.output_gain(self.bumpless_state)
+        if type(x) is list:
+            k1 = float(k[0])
+            if k1 != 0.0:
+                x[r] = x[r] + (before - after) / k1
+            return
         ok = k != 0.0
-        self.x[r] = np.where(ok, self.x[r] + (before - after) / np.where(ok, k, 1.0), self.x[r])
+        x[r] = np.where(ok, x[r] + (before - after) / np.where(ok, k, 1.0), x[r])
 
     def output_gain(self, state: str) -> np.ndarray:
         """d tau_m / d x[state] under the current gains (the output is affine in x)."""
         r = self.state_names.index(state)
         z = np.zeros(self.actuator.n)
         dummy = TorqueLoopInput(JointEstimate(z, z, z, z, z, z, z), z, z)
-        x0 = np.zeros_like(self.x)
+        x0 = np.zeros((len(self.state_names), self.actuator.n))
         x1 = x0.copy()
         x1[r] = 1.0
         grav, self.gravity = self.gravity, NoGravity()

@@ -24,11 +24,11 @@ class SeaTcDf(TorqueController):
     signals = frozenset({"tau_j_dot"})
 
     def output(self, x: np.ndarray, inp: TorqueLoopInput) -> np.ndarray:
-        g, a, est = self.gains, self.actuator, inp.est
+        g, a, est = self._g, self._a, inp.est
         e = inp.tau_d - est.tau_j
         e_dot = inp.tau_d_dot - est.tau_j_dot
         u = g.L_d * e_dot + g.L_p * e + g.L_i * x[0]
         return est.tau_j + self._lcB * est.qddot + a.B / a.K_j * self.tau_g_ddot(est) + a.B * u
 
     def derivative(self, x: np.ndarray, inp: TorqueLoopInput) -> np.ndarray:
-        return (inp.tau_d - inp.est.tau_j)[None, :].copy()
+        return self._rows(x, inp.tau_d - inp.est.tau_j)

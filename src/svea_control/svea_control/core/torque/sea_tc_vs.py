@@ -27,17 +27,14 @@ class SeaTcVs(TorqueController):
     signals = frozenset({"thetadot"})
 
     def _e_w(self, x: np.ndarray, inp: TorqueLoopInput) -> np.ndarray:
-        g, est = self.gains, inp.est
+        g, est = self._g, inp.est
         e = inp.tau_d - est.tau_j
         return g.L_p * e + g.L_i * x[0] - est.thetadot
 
     def output(self, x: np.ndarray, inp: TorqueLoopInput) -> np.ndarray:
-        g, a = self.gains, self.actuator
+        g, a = self._g, self._a
         ff = a.B / a.K_j * self.tau_g_ddot(inp.est)
         return g.P_w * self._e_w(x, inp) + g.I_w * x[1] + ff
 
     def derivative(self, x: np.ndarray, inp: TorqueLoopInput) -> np.ndarray:
-        dx = np.empty_like(x)   # row fill: a third of np.stack's cost
-        dx[0] = inp.tau_d - inp.est.tau_j
-        dx[1] = self._e_w(x, inp)
-        return dx
+        return self._rows(x, inp.tau_d - inp.est.tau_j, self._e_w(x, inp))

@@ -24,18 +24,15 @@ class SveaTcDf(TorqueController):
     requires_viscosity = True
 
     def output(self, x: np.ndarray, inp: TorqueLoopInput) -> np.ndarray:
-        g, a, est = self.gains, self.actuator, inp.est
+        g, a, est = self._g, self._a, inp.est
         e = inp.tau_d - est.tau_j
         u = g.L_p * e + g.L_i * x[0]
         return est.tau_j + self._lcB * est.qddot + x[1] + a.B * u   # _lcB = load_comp * B
 
     def derivative(self, x: np.ndarray, inp: TorqueLoopInput) -> np.ndarray:
-        a, est = self.actuator, inp.est
+        a, est = self._a, inp.est
         e = inp.tau_d - est.tau_j
-        dx = np.empty_like(x)   # row fill: a third of np.stack's cost
-        dx[0] = e
-        dx[1] = (a.B * self.tau_g_ddot(est) - a.K_j * x[1]) / a.D_j
-        return dx
+        return self._rows(x, e, (a.B * self.tau_g_ddot(est) - a.K_j * x[1]) / a.D_j)
 
     def decay_rates(self) -> np.ndarray:
         a = self.actuator

@@ -28,7 +28,7 @@ class SveaTcVs(TorqueController):
     requires_viscosity = True
 
     def _terms(self, x: np.ndarray, inp: TorqueLoopInput) -> tuple[np.ndarray, np.ndarray]:
-        g, a, est = self.gains, self.actuator, inp.est
+        g, a, est = self._g, self._a, inp.est
         e = inp.tau_d - est.tau_j
         v = self._lcB * est.qddot + est.tau_j + x[2]   # _lcB = load_comp * B
         w = (v - g.I_w * x[1]) / g.P_w
@@ -37,16 +37,12 @@ class SveaTcVs(TorqueController):
 
     def output(self, x: np.ndarray, inp: TorqueLoopInput) -> np.ndarray:
         e_w, _ = self._terms(x, inp)
-        return self.gains.P_w * e_w + self.gains.I_w * x[0]
+        return self._g.P_w * e_w + self._g.I_w * x[0]
 
     def derivative(self, x: np.ndarray, inp: TorqueLoopInput) -> np.ndarray:
-        a, est = self.actuator, inp.est
+        a, est = self._a, inp.est
         e_w, w = self._terms(x, inp)
-        dx = np.empty_like(x)   # row fill: a third of np.stack's cost
-        dx[0] = e_w
-        dx[1] = w
-        dx[2] = (a.B * self.tau_g_ddot(est) - a.K_j * x[2]) / a.D_j
-        return dx
+        return self._rows(x, e_w, w, (a.B * self.tau_g_ddot(est) - a.K_j * x[2]) / a.D_j)
 
     def decay_rates(self) -> np.ndarray:
         a, g = self.actuator, self.gains
