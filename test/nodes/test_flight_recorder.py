@@ -109,3 +109,23 @@ def test_an_unwritable_path_is_reported_and_the_loop_runs(procs, tmp_path):
     rec, tq = s["/svea/recorder"], s["/svea/torque_controller"]
     assert "/proc/svea-no-such-dir/run" in rec["error"], rec
     assert tq["commands"] > 1000, tq
+
+
+def test_a_bringup_whose_recorder_never_reads_the_set_points_ends_with_the_reason(domain, tmp_path):
+    # the scenario driver waits for every set-point reader, the recorder's included; a
+    # recorder that never subscribes (as when its recording failed before it did: here the
+    # control process is told not to record) must end the run after schedule_timeout, naming
+    # what it waited for, not after the whole run's timeout in silence
+    from svea_sim.bringup import RunConfig, run
+
+    from graph_util import short_scenario
+
+    cfg = RunConfig(mode="realtime", rate_hz=500.0, controller="sim_svea_tc_df_500hz", record=False, mcap=True,
+                    scenario=str(short_scenario(tmp_path / "short.yaml")), out=tmp_path / "o",
+                    schedule_timeout=4.0, extra={"control_node": {"record": False}})
+    t0 = time.monotonic()
+    s = run(cfg, log=lambda *_: None)
+    assert not s["completed"]
+    assert "q_d lacks 1 reader(s)" in s["schedule_error"] and "recorder" in s["schedule_error"], s
+    assert s["clean_shutdown"], s["exit_codes"]
+    assert time.monotonic() - t0 < 90.0   # the run's own timeout would be 120 s and more

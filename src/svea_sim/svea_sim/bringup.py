@@ -112,6 +112,7 @@ class RunConfig:
     cpu_affinity: list[int] = field(default_factory=list)
     namespace: str = "/svea"
     timeout: float | None = None
+    schedule_timeout: float = 45.0   # realtime: [s] after the bring-up, a scenario still unscheduled ends the run
     extra: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
@@ -194,6 +195,19 @@ def flight_recording(cfg: RunConfig) -> bool:
     """Whether the run is recorded from the control process (the flight recorder: composed
     and split), rather than by a recorder process (separate)."""
     return bool(cfg.mcap) and deployment_of(cfg).hosts_controllers
+
+
+def unscheduled_reason(driver: Any, waited_s: float) -> str:
+    """Why the scenario driver has not scheduled the scenario yet (what it still waits for)."""
+    missing = driver.readers_missing()
+    if missing:
+        why = ", ".join(f"{t} lacks {n} reader(s)" for t, n in missing.items())
+        why += " (a set-point reader that never came: the recorder, when its recording failed: see stack.log)"
+    elif not driver.saw_command:
+        why = "no command seen on motor_torque_cmd"
+    else:
+        why = "not armed (the joint was not enabled)" if not driver.armed else "no state seen on joint_states"
+    return f"not scheduled {waited_s:g} s after the bring-up: {why}"
 
 
 def deployment_of(cfg: RunConfig) -> Deployment:
@@ -487,6 +501,7 @@ def run(cfg: RunConfig, log=print) -> dict[str, Any]:
     children: list = []
     enabled: tuple[bool, str] | None = None
     lifecycle_error = ""
+    schedule_error = ""
     ok_end = False
     try:   # from the first child on: whatever happens (Ctrl-C too), every child is stopped below
         children.extend(start_children(cfg, params_file, env))
@@ -512,8 +527,13 @@ def run(cfg: RunConfig, log=print) -> dict[str, Any]:
                 driver.arm()
         timeout = cfg.timeout if cfg.timeout is not None else 120.0 + (60.0 if lock else 3.0) * scen.duration
         end_ns = None
+        t_up = time.monotonic()
         while time.monotonic() - wall0 < timeout:
             if any(c.proc.poll() is not None for c in children) or (enabled is not None and not enabled[0]):
+                break
+            if driver is not None and not driver.published and time.monotonic() - t_up > cfg.schedule_timeout:
+                schedule_error = unscheduled_reason(driver, cfg.schedule_timeout)
+                log(f"scenario: {schedule_error}")
                 break
             if driver is not None and driver.t0_ns is not None:
                 t0_ns[0] = driver.t0_ns
@@ -551,6 +571,8 @@ def run(cfg: RunConfig, log=print) -> dict[str, Any]:
     }
     if lifecycle_error:
         summary["lifecycle_error"] = lifecycle_error
+    elif schedule_error:
+        summary["schedule_error"] = schedule_error
     elif enabled is not None:
         summary["hardware_enable"] = {"success": enabled[0], "message": enabled[1]}
     rec = summaries.get(f"{cfg.namespace.rstrip('/')}/recorder")

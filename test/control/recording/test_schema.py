@@ -46,3 +46,24 @@ def test_unknown_type_names_the_type() -> None:
         ros2msg_schema("no_such_pkg/msg/Nope")
     with pytest.raises(SchemaError, match="expected pkg/msg/Type"):
         type_hash("JointState")
+
+
+def test_the_environments_own_share_is_searched_without_ament_prefix_path(monkeypatch, tmp_path) -> None:
+    # a venv with ROS from PyPI holds share/<pkg>/msg under sys.prefix; a run started without
+    # a sourced setup (AMENT_PREFIX_PATH unset) must still find the schemas it records with
+    import sys
+
+    from svea_control.recording import schema
+
+    share = tmp_path / "share" / "demo_msgs" / "msg"
+    share.mkdir(parents=True)
+    (share / "Ping.msg").write_text("int32 seq\n")
+    schema.msg_text.cache_clear()
+    monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
+    monkeypatch.setattr(sys, "prefix", str(tmp_path))
+    try:
+        assert schema.msg_text("demo_msgs/msg/Ping") == "int32 seq\n"
+        with pytest.raises(SchemaError, match=f"nor in {tmp_path}"):
+            schema.msg_text("demo_msgs/msg/Pong")
+    finally:
+        schema.msg_text.cache_clear()

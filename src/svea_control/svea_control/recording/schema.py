@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import sys
 from functools import lru_cache
 from pathlib import Path
 
@@ -33,7 +34,10 @@ def _split(type_name: str) -> tuple[str, str]:
 
 
 def _prefixes() -> list[Path]:
-    return [Path(p) for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    """AMENT_PREFIX_PATH's prefixes, then the Python environment's own (a venv with ROS
+    from PyPI installs the message packages' share/ there, and needs no sourced setup)."""
+    out = [Path(p) for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    return out + [p for p in (Path(sys.prefix),) if p not in out]
 
 
 def _find(pkg: str, name: str, suffix: str) -> Path:
@@ -42,7 +46,7 @@ def _find(pkg: str, name: str, suffix: str) -> Path:
         if f.is_file():
             return f
     raise SchemaError(f"{pkg}/msg/{name}: no {name}{suffix} under share/{pkg}/msg in AMENT_PREFIX_PATH "
-                      f"({os.environ.get('AMENT_PREFIX_PATH', '')!r})")
+                      f"({os.environ.get('AMENT_PREFIX_PATH', '')!r}) nor in {sys.prefix}")
 
 
 @lru_cache(maxsize=None)
