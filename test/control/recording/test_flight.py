@@ -186,6 +186,29 @@ def test_low_rate_messages_go_in_by_log_time(tmp_path):
     assert rec.counts["low_rate"] == 1
 
 
+def test_the_writer_thread_runs_nicer_than_the_cycle(tmp_path):
+    # Linux schedules threads one by one: the writer's niceness is raised, the caller's is not
+    import os
+    import threading
+
+    mine = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+    rec = FlightRecorder(McapRunWriter(tmp_path / "run", WriterOptions()), ["joint1"], TOPICS, capacity=64,
+                         flush_period=0.01, nice=5)
+    rec.start()
+    try:
+        tid = rec._thread.native_id
+        seen = []
+        for _ in range(200):   # the thread lowers itself as it starts
+            seen.append(int(open(f"/proc/self/task/{tid}/stat").read().rsplit(")", 1)[1].split()[16]))
+            if seen[-1] == min(19, mine + 5):
+                break
+            threading.Event().wait(0.01)
+        assert seen[-1] == min(19, mine + 5), seen
+        assert os.getpriority(os.PRIO_PROCESS, threading.get_native_id()) == mine
+    finally:
+        rec.close()
+
+
 # -- what it never does: wait, or raise into the cycle ------------------------------------------------------
 def test_a_full_ring_drops_and_counts_and_the_rest_is_recorded(tmp_path):
     w = McapRunWriter(tmp_path / "run", WriterOptions())

@@ -22,6 +22,7 @@ the ring first.
 
 from __future__ import annotations
 
+import os
 import struct
 import threading
 from collections import deque
@@ -182,6 +183,25 @@ class FlightTopics:
                             self.passivity_observer, self.clock) if t]
 
 
+WRITER_NICE = 10
+"""How much nicer than the control process the writer thread runs: CFS then gives the cycle
+thread about nine tenths of a core both want, and the writer still about a tenth (it needs
+a few %)."""
+
+
+def lower_priority(nice: int) -> int:
+    """Raise the calling thread's niceness by ``nice`` (Linux schedules threads one by one;
+    elsewhere nothing changes); the niceness it runs at."""
+    try:
+        tid = threading.get_native_id()
+        now = os.getpriority(os.PRIO_PROCESS, tid)
+        if nice > 0:
+            os.setpriority(os.PRIO_PROCESS, tid, min(19, now + nice))
+        return os.getpriority(os.PRIO_PROCESS, tid)
+    except (AttributeError, OSError):
+        return 0
+
+
 class FlightRecorder:
     """The ring, its writer thread and the bag (see the module docstring).
 
@@ -190,17 +210,20 @@ class FlightRecorder:
     :param flush_period: [s] how often the thread writes and flushes a batch;
     :param observer_every: every this many cycles with a command, a passivity_observer
         message (as the torque node publishes it);
+    :param nice: the writer thread's niceness above the process's (Linux: per thread), so
+        that the scheduler prefers the cycle thread when both want a core;
     """
 
     def __init__(self, writer: McapRunWriter, names: Sequence[str], topics: FlightTopics, *,
                  capacity: int, flush_period: float = 0.1, observer_every: int = 10,
-                 on_error: Callable[[RecordingError], None] | None = None) -> None:
+                 on_error: Callable[[RecordingError], None] | None = None, nice: int = WRITER_NICE) -> None:
         self.writer: McapRunWriter | None = writer
         self.topics = topics
         self.ring = FlightRing(capacity)
         self.flush_period = float(flush_period)
         self.observer_every = max(1, int(observer_every))
         self.on_error = on_error
+        self.nice = int(nice)
         self.error = ""
         self.counts = {"cycles": 0, "messages": 0, "batches": 0, "low_rate": 0, "dropped_ring_full": 0,
                        "dropped_not_recording": 0, "write_errors": 0}
@@ -247,6 +270,7 @@ class FlightRecorder:
         self._thread.start()
 
     def _run(self) -> None:
+        lower_priority(self.nice)
         while not self._stop.wait(self.flush_period):
             if self.active:
                 self.write_batch()
