@@ -1,4 +1,5 @@
-"""Real-time scheduling for a cycle thread: SCHED_FIFO priority and CPU affinity.
+"""Real-time scheduling for a cycle thread: SCHED_FIFO priority, CPU affinity and the
+timer slack of its sleeps.
 
 Linux applies both per thread when called with pid 0 from that thread. Used by the
 plant's (and the hardware node's) cycle thread; everything else in the process
@@ -41,6 +42,25 @@ def apply_realtime(priority: int = 0, cpus: Sequence[int] = ()) -> str:
                                 "CAP_SYS_NICE / an rtprio limit)") from exc
         done.append(f"SCHED_FIFO {priority}")
     return ", ".join(done) or "default scheduling"
+
+
+PR_SET_TIMERSLACK = 29
+PR_GET_TIMERSLACK = 30
+
+
+def set_timer_slack(ns: int) -> int:
+    """Let the calling thread's sleeps end at most ``ns`` after their deadline (Linux
+    ``prctl(PR_SET_TIMERSLACK)``, per thread; the default 50 us makes a sleep overshoot by
+    about that much); returns the slack in force, or -1 where it cannot be set."""
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.prctl(PR_SET_TIMERSLACK, ctypes.c_ulong(max(1, int(ns))), 0, 0, 0) != 0:
+            return -1
+        return int(libc.prctl(PR_GET_TIMERSLACK, 0, 0, 0, 0))
+    except (OSError, AttributeError):
+        return -1
 
 
 def current_policy() -> tuple[int, int, frozenset[int]]:

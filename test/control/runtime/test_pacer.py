@@ -87,3 +87,38 @@ def test_ticks_follow_the_grid_of_the_anchor():
         assert p.tick == 5 + p.counts["missed_ticks"] == round((p.t_next - p.t_grid) / p.T)
     finally:
         p.stop()
+
+
+def test_the_cycle_threads_sleeps_get_a_1_us_timer_slack_and_other_threads_keep_theirs():
+    # Linux keeps the slack per thread: the pacer sets its cycle thread's, nobody else's
+    import ctypes
+    import threading
+
+    from svea_control.rt import PR_GET_TIMERSLACK, set_timer_slack
+
+    libc = ctypes.CDLL(None)
+    got = {}
+    started = threading.Event()
+    done = threading.Event()
+
+    def cycle():
+        got["before"] = set_timer_slack(50_000)
+        p = Pacer(1000.0, manage_gc=False)
+        p.start()
+        got["pacer"] = p.timer_slack_ns
+        got["cycle"] = libc.prctl(PR_GET_TIMERSLACK, 0, 0, 0, 0)
+        started.set()
+
+    def other():
+        set_timer_slack(50_000)
+        started.wait(5.0)
+        got["other"] = libc.prctl(PR_GET_TIMERSLACK, 0, 0, 0, 0)
+        done.set()
+
+    threads = [threading.Thread(target=other), threading.Thread(target=cycle)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join(5.0)
+    assert done.is_set()
+    assert got == {"before": 50_000, "pacer": 1000, "cycle": 1000, "other": 50_000}

@@ -116,7 +116,7 @@ class JointHostNode(ManagedNode):
 
     def init_host(self, names: Sequence[str], tau_m_max: np.ndarray, rate_hz: float, *, lockstep: bool,
                   max_age: int, watchdog_cycles: int, reliable: bool, min_subscribers: int, rt_priority: int,
-                  cpu_affinity: Sequence[int], spin_us: float = 100.0, publish_rate_hz: float = 0.0,
+                  cpu_affinity: Sequence[int], spin_us: float = 10.0, publish_rate_hz: float = 0.0,
                   integrate_on_answer: bool = True, lockstep_timeout: float = 2.0,
                   subscribe_commands: bool = True) -> None:
         self.names = list(names)

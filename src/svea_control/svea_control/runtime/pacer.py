@@ -17,10 +17,15 @@ from typing import Sequence
 
 import numpy as np
 
-from ..rt import RealtimeError, apply_realtime
+from ..rt import RealtimeError, apply_realtime, set_timer_slack
 
 STALL_S = 5e-3
 """A wake-up this late counts as a stall on /diagnostics."""
+
+TIMER_SLACK_NS = 1000
+"""The cycle thread's timer slack: its sleeps end within about the kernel's wake-up latency
+of the deadline, so a short spin covers the rest (the default slack, 50 us, overshoots a
+sleep by more than the spin)."""
 
 SWITCH_INTERVAL_S = 1e-4
 """GIL switch interval while a cycle runs: Python's 5 ms default would let the
@@ -52,7 +57,8 @@ class Pacer:
     """Wakes a loop at ``rate_hz`` on absolute deadlines t0 + k T.
 
     :param spin_us: busy-wait this long before each deadline (capped at
-        ``max_spin_fraction`` of the period); the rest of the wait sleeps.
+        ``max_spin_fraction`` of the period); the rest of the wait sleeps, with the
+        thread's timer slack at :data:`TIMER_SLACK_NS`.
     :param manage_gc: freeze the objects of start-up and run the collector only
         from :meth:`slack` (generation 0 every ``gc_every`` cycles, 1 every 64th
         time, 2 every 4096th), never inside
@@ -69,7 +75,7 @@ class Pacer:
     :data:`STALL_S` late counts as a *stall*.
     """
 
-    def __init__(self, rate_hz: float, spin_us: float = 100.0, max_spin_fraction: float = 0.25,
+    def __init__(self, rate_hz: float, spin_us: float = 10.0, max_spin_fraction: float = 0.25,
                  manage_gc: bool = True, gc_every: int = 64) -> None:
         if not (math.isfinite(rate_hz) and rate_hz > 0.0):
             raise ValueError(f"rate_hz must be a finite number > 0, got {rate_hz!r}")
@@ -87,12 +93,14 @@ class Pacer:
         self.missed = 0
         self._gc_was_enabled = gc.isenabled()
         self._started = False
+        self.timer_slack_ns = -1   # set by start(): the cycle thread's timer slack [ns], -1 if unknown
 
     def start(self, rt_priority: int = 0, cpus: Sequence[int] = ()) -> str:
         """Call from the cycle thread before its first :meth:`wait`: scheduling, GIL
         switch interval, GC policy; returns what scheduling was applied.  Raises
         :class:`~svea_control.rt.RealtimeError` when the scheduling is refused."""
         sys.setswitchinterval(min(sys.getswitchinterval(), SWITCH_INTERVAL_S))
+        self.timer_slack_ns = set_timer_slack(TIMER_SLACK_NS)
         applied = "default scheduling"
         if rt_priority > 0 or cpus:
             applied = apply_realtime(rt_priority, cpus)

@@ -146,7 +146,7 @@ SCHEMA = Schema(
         MAX_COMMAND_AGE,
         Param("lockstep_timeout", "double", 2.0, "lockstep: wall seconds to wait for a command before the "
               "watchdog trips", unit="s", lo=0.001, hi=3600.0, read_only=True),
-        Param("spin_margin_us", "double", 150.0, "realtime: busy-wait at most this long before each tick",
+        Param("spin_margin_us", "double", 10.0, "realtime: busy-wait at most this long before each tick",
               unit="us", lo=0.0, hi=1e6, read_only=True),
         Param("integrate_on_answer", "bool", True, "realtime: integrate the period as soon as the command "
               "answering the newest state arrives (false: at the tick, before publishing)", read_only=True),
