@@ -60,7 +60,24 @@ class _Requests:
         return out
 
 
-class TorqueStage:
+class _Stage:
+    """What both stages output when disabled: zero, as an array of N joints, or 0.0 while
+    the stage runs in a scalar chain (one joint, in floats)."""
+
+    _n: int
+    _zero: np.ndarray | float
+
+    @property
+    def scalar(self) -> bool:
+        """True while the stage takes and returns floats."""
+        return type(self._zero) is float
+
+    @scalar.setter
+    def scalar(self, on: bool) -> None:
+        self._zero = 0.0 if on else np.zeros(self._n)
+
+
+class TorqueStage(_Stage):
     """The inner torque loop (10)/(12), (16)/(18), (43)/(37) or (44) for one cycle.
 
     Disabled, it commands zero (safe torque off) while its filters stay warm;
@@ -78,7 +95,8 @@ class TorqueStage:
         self.requests = _Requests()
         self.counts = {"nonfinite_output": 0, "passivity_stops": 0}
         self._gains: TorqueGains | None = None
-        self._zero: np.ndarray | float = np.zeros(ctrl.actuator.n)
+        self._n = ctrl.actuator.n
+        self._zero = np.zeros(self._n)
         #: the online passivity observer (core/observer.py), fed when ``update`` gets q_d;
         #: ``K_p`` is the impedance stiffness it assumes when ``update`` is not given one
         self.observer = observer
@@ -87,15 +105,6 @@ class TorqueStage:
     @property
     def gains(self) -> TorqueGains:
         return self.ctrl.gains
-
-    @property
-    def scalar(self) -> bool:
-        """True while the stage takes and returns floats (a scalar chain, one joint)."""
-        return type(self._zero) is float
-
-    @scalar.setter
-    def scalar(self, on: bool) -> None:
-        self._zero = 0.0 if on else np.zeros(self.ctrl.actuator.n)
 
     def begin(self) -> SignalChainParams | None:
         """Start a cycle: take requests and handed-over tuning; returns the new
@@ -150,7 +159,7 @@ class TorqueStage:
         return tau_m
 
 
-class ImpedanceStage:
+class ImpedanceStage(_Stage):
     """The impedance law (6) for one cycle: tau_d and d(tau_d)/dt.
 
     Disabled, it outputs tau_d = 0.  The law is static: a gain change applies at
@@ -162,20 +171,12 @@ class ImpedanceStage:
         self.tuning: Handover[Tuning[ImpedanceGains]] = Handover()
         self.requests = _Requests()
         self.restart_chain = False  # set by begin() when a reset asks the signal chain to start over
-        self._zero: np.ndarray | float = np.zeros(law.gains.n)
+        self._n = law.gains.n
+        self._zero = np.zeros(self._n)
 
     @property
     def gains(self) -> ImpedanceGains:
         return self.law.gains
-
-    @property
-    def scalar(self) -> bool:
-        """True while the stage takes and returns floats (a scalar chain, one joint)."""
-        return type(self._zero) is float
-
-    @scalar.setter
-    def scalar(self, on: bool) -> None:
-        self._zero = 0.0 if on else np.zeros(self.law.gains.n)
 
     @property
     def K_p(self) -> np.ndarray | float:

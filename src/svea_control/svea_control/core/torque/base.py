@@ -201,7 +201,6 @@ class TorqueController(ABC):
         self.saturated = sat
         return tau
 
-
     def step_weights(self, dt: float) -> np.ndarray:
         """Exponential-Euler weights h = (1 - exp(-a dt)) / a (dt where a = 0), per state.
 
