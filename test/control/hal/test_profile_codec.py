@@ -45,6 +45,57 @@ def test_every_field_round_trips(name: str) -> None:
                 assert abs(decode(fr, encode(fr, {f.name: x})[0])[f.name] - x) <= 0.5 * abs(f.scale) + 1e-12
 
 
+def _by_hand(fr, values):
+    """A frame's payload written field by field with struct, as the CAN profile reads."""
+    import struct
+
+    buf = bytearray(fr.dlc)
+    for f in fr.fields:
+        r = (values.get(f.name, f.offset) - f.offset) / f.scale
+        if f.type != "float32":
+            lo, hi = f.raw_range
+            r = int(min(max(int(round(r)), lo), hi))
+        code = ("<" if f.byte_order == "little" else ">") + {"int8": "b", "uint8": "B", "int16": "h", "uint16": "H",
+                                                             "int32": "i", "uint32": "I", "float32": "f"}[f.type]
+        buf[f.start:f.start + struct.calcsize(code)] = struct.pack(code, r)
+    return bytes(buf)
+
+
+@pytest.mark.parametrize("name", PROFILES + ["dlr_bench_fd"])
+def test_the_compiled_frame_codec_writes_what_the_fields_say_byte_for_byte(name: str) -> None:
+    import random
+
+    from svea_control.hal.codec import codec_of
+
+    p = load_profile(config_dir() / "can" / f"{name}.yaml")
+    rng = random.Random(5)
+    for fr in p.frames:
+        assert codec_of(fr).struct is not None   # the shipped frames pack in one call
+        for _ in range(50):
+            vals = {f.name: f.offset + f.scale * rng.uniform(*f.raw_range) * 1.2 for f in fr.fields}
+            data, _ = encode(fr, vals)
+            assert data == _by_hand(fr, vals), fr.name
+            back = decode(fr, data)
+            assert list(back) == [f.name for f in sorted(fr.fields, key=lambda f: f.start)]
+
+
+def test_a_frame_of_mixed_byte_orders_is_coded_field_by_field() -> None:
+    from svea_control.hal.codec import codec_of
+    from svea_control.hal.profile import FieldSpec, FrameSpec
+
+    fr = FrameSpec("mixed", 0x123, "device", "sync", 8,
+                   (FieldSpec("a", 0, "int16", 0.01), FieldSpec("b", 2, "uint32", 1.0, byte_order="big"),
+                    FieldSpec("c", 7, "int8", 2.0, -1.0)))
+    assert codec_of(fr).struct is None
+    vals = {"a": -3.21, "b": 70000.0, "c": 11.0}
+    data, clipped = encode(fr, vals)
+    assert data == _by_hand(fr, vals) and not clipped
+    assert data[2:6] == (70000).to_bytes(4, "big")
+    assert decode(fr, data) == pytest.approx(vals)
+    big = FrameSpec("big", 0x124, "device", "sync", 4, (FieldSpec("b", 0, "uint16", byte_order="big"),))
+    assert codec_of(big).struct is not None and encode(big, {"b": 258.0})[0] == bytes([1, 2, 0, 0])
+
+
 def test_clipping_is_reported_and_bad_dlc_named() -> None:
     p = load_profile(config_dir() / "can" / "cia402_cst.yaml")
     fr = p.frame("rpdo1")

@@ -28,7 +28,7 @@ from typing import Callable
 
 import can
 
-from .codec import CodecError, decode, encode
+from .codec import CodecError, codec_of, encode
 from .profile import CanProfile, Expectation, FrameSpec, HandshakeStep
 
 # SocketCAN error classes (linux/can/error.h), in the arbitration ID of an error frame
@@ -277,15 +277,16 @@ class JointBus:
         if fr.sender != "device":
             self.counts.from_host_side += 1  # our own frames echoed (or another host): ignored
             return
+        codec = codec_of(fr)
         try:
-            vals = decode(fr, bytes(msg.data))
+            vals, raws = codec.decode_with_raw(bytes(msg.data))
         except CodecError:
             self.counts.bad_dlc += 1
             return
         self.counts.frames_rx += 1
-        for f in fr.fields:
-            if f.type != "float32":
-                self._cycle.raw[f"{fr.name}.{f.name}"] = int(round((vals[f.name] - f.offset) / f.scale))
+        raw = self._cycle.raw
+        for i, key in codec.raw_keys:
+            raw[key] = int(raws[i])
         if fr.trigger == "periodic":
             self.counts.heartbeats += 1
             self.last_heartbeat = self.clock()

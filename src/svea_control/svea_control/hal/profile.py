@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -168,13 +169,17 @@ class CanProfile:
         return {f.can_id: f for f in self.frames}
 
     def sent_by(self, sender: str) -> tuple[FrameSpec, ...]:
-        return tuple(f for f in self.frames if f.sender == sender)
+        cache = self.__dict__.setdefault("_sent_by", {})   # a frozen profile: computed once per sender
+        out = cache.get(sender)
+        if out is None:
+            out = cache[sender] = tuple(f for f in self.frames if f.sender == sender)
+        return out
 
     def device_fields(self) -> dict[str, tuple[str, FieldSpec]]:
         """Field name -> (frame, spec) over every device frame."""
         return {fs.name: (fr.name, fs) for fr in self.sent_by("device") for fs in fr.fields}
 
-    @property
+    @cached_property
     def sync_frame(self) -> FrameSpec | None:
         """The frame on which the device samples: a field-less cyclic host frame, or the
         cyclic host frame marked ``sync: true`` (the command doubling as the sync)."""
@@ -183,13 +188,13 @@ class CanProfile:
                 return f
         return None
 
-    @property
+    @cached_property
     def command_is_sync(self) -> bool:
         """The command frame doubles as the sync (see the module docstring)."""
         s = self.sync_frame
         return s is not None and any(x.name == "tau_m" for x in s.fields)
 
-    @property
+    @cached_property
     def cyclic_device_frames(self) -> tuple[FrameSpec, ...]:
         """The state frames the device sends once per cycle (answering sync or the command)."""
         return tuple(f for f in self.sent_by("device") if f.trigger == "sync")
