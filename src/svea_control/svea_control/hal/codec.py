@@ -14,25 +14,11 @@ import math
 import struct
 from typing import Mapping
 
-from .profile import TYPES, FieldSpec, FrameSpec
+from .profile import TYPES, FrameSpec
 
 
 class CodecError(ValueError):
     """A payload that does not fit its frame (names frame and what is wrong)."""
-
-
-def encode_field(f: FieldSpec, value: float) -> tuple[bytes, bool]:
-    """(bytes, clipped) of one field."""
-    if not math.isfinite(value):
-        raise CodecError(f"field {f.name}: non-finite value {value!r}")
-    raw = (value - f.offset) / f.scale
-    clipped = False
-    if f.type != "float32":
-        raw = int(round(raw))
-        lo, hi = f.raw_range
-        if raw < lo or raw > hi:
-            raw, clipped = int(min(max(raw, lo), hi)), True
-    return struct.pack(f.struct_code, raw), clipped
 
 
 class FrameCodec:
