@@ -26,5 +26,9 @@ def pins(name: str) -> dict[str, str]:
 
 def test_every_main_requirement_is_pinned_for_py312():
     main, py312 = pins("requirements.txt"), pins("requirements-py312.txt")
-    assert not set(main) - set(py312), "pinned in requirements.txt, not in requirements-py312.txt"
+    # pin 4 (numpy 2) pulls these in; pin 2.7, the newest for numpy 1.26, predates them
+    # (hpp-fcl and cmeel-tinyxml in their place)
+    pin4_only = {"libpinocchio", "coal", "libcoal", "cmeel-tinyxml2"}
+    assert not set(main) - set(py312) - pin4_only, "pinned in requirements.txt, not in requirements-py312.txt"
+    assert {"hpp-fcl", "cmeel-tinyxml"} <= set(py312) and py312["pin"] == "2.7.0"
     assert py312["numpy"] == "1.26.4"

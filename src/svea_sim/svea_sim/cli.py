@@ -139,8 +139,10 @@ def _collision(a: argparse.Namespace, actuator: str, kd: float | None, sigma: fl
 
 def _title(s: dict) -> str:
     verdict = "stable" if s["stable_after_collision"] else "NOT stable"
+    worst = f" (worst: {s['judged_joint']})" if "judged_joint" in s else ""
     return (f"{s['law']}  sigma = {s['sigma']}  K_p = {s['K_p']:g}  K_d = {s['K_d']:g}:  {verdict} after the "
-            f"collision, saturated {100 * s['saturation_fraction_after_collision']:.1f} % of the cycles after it")
+            f"collision{worst}, saturated {100 * s['saturation_fraction_after_collision']:.1f} % of the cycles "
+            f"after it")
 
 
 def cmd_collision(a: argparse.Namespace) -> dict:
@@ -160,7 +162,7 @@ def cmd_run(a: argparse.Namespace) -> dict:
     s = collision_summary(setup, r, time.perf_counter() - t0)
     write_json(s, a.json)
     if a.plot:
-        plots.plot_scenario(r, a.plot, _title(s))
+        plots.plot_joints(r, a.plot, _title(s), setup.system.joint_names)
     _say(a, _title(s))
     return s
 

@@ -131,11 +131,10 @@ class SimulatedJoint:
         self._s_prev = s = self._s
         act = self.actuation
         if act is None:
-            self._s = [st(*c, u, e, h, m) for st, c, u, e in zip(self.plant.steppers, s, tm, ext.tolist())]
+            self._s = self.plant.advance(s, tm, ext.tolist(), h, m)
         else:
             cmd, du = act.command(tm)
-            self._s = [st(*c, u, e, h, m, d, eh) for st, c, u, e, d, eh
-                       in zip(self.plant.steppers, s, cmd, ext.tolist(), du, act.e_half)]
+            self._s = self.plant.advance(s, cmd, ext.tolist(), h, m, du, act.e_half)
             act.advance(cmd, du)
         self._tj = self._joint_torques(self._s)
         if self.measurement is not None:

@@ -1,18 +1,27 @@
-"""Flexible-joint robot plant (3)-(5) for N decoupled joints.
+"""Flexible-joint robot plant (3)-(5): N decoupled joints, or N joints whose links are
+one rigid-body tree (a URDF).
 
-    M qddot + D_l qdot = tau_j - tau_g(q) + tau_ext + tau_env(q, qdot)      (3)
-    B thetaddot + tau_j = tau_m - tau_f(thetadot)                            (4)
-    tau_j = K_j (theta - q) + D_j (thetadot - qdot)                          (5)
+    M(q) qddot + C(q, qdot) qdot + D_l qdot = tau_j - tau_g(q) + tau_ext + tau_env(q, qdot)   (3)
+    B thetaddot + tau_j = tau_m - tau_f(thetadot)                                            (4)
+    tau_j = K_j (theta - q) + D_j (thetadot - qdot)                                          (5)
 
 with motor-side friction tau_f = F_c tanh(thetadot / v_c) + D_m thetadot (the
 Coulomb and viscous friction of Table II, regularised for a fixed-step solver; the
 bench model adds a Stribeck term, :mod:`svea_sim.bench_model`)
 and an environment torque tau_env from a (unilateral or bilateral) spring-damper.
-C(q, qdot) = 0: the joints are independent single links, as on the test bench.
 
-The integrator (:meth:`FJRPlant.step`) runs one joint at a time in float arithmetic
-(:func:`joint_stepper`): for a handful of independent joints that is several times
-cheaper than numpy on arrays of one element, whose per-operation overhead dominates.
+``plant.link_dynamics`` selects the link side:
+
+* ``decoupled`` (default): M diagonal, C(q, qdot) = 0, each joint an independent single
+  link (the test bench); gravity none or a pendulum per joint.  The integrator
+  (:meth:`FJRPlant.advance`) runs one joint at a time in float arithmetic
+  (:func:`joint_stepper`): for a handful of independent joints that is several times
+  cheaper than numpy on arrays of one element, whose per-operation overhead dominates.
+* ``urdf``: M(q), C(q, qdot) qdot and tau_g(q) of the robot description's links
+  (:class:`~svea_control.core.rigid_body.RigidBodyModel`, Pinocchio's ``aba``); the motor
+  side (4), the elasticity (5), the friction, the end stops and the saturation stay per
+  joint.  RK4 on the (4, N) state.
+
 The array methods (:meth:`FJRPlant.derivative` and friends) evaluate the same
 right-hand side for the ideal-mode loop and the analysis; a test holds the two equal.
 """
@@ -21,12 +30,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+if TYPE_CHECKING:
+    from svea_control.core.config import SystemConfig
+
 from svea_control.core import ActuatorParams, ConfigError, GravityModel, NoGravity, PendulumGravity
+from svea_control.core.gravity import UrdfGravity
 from svea_control.core.params import as_joint_array, check_range, require_keys
+from svea_control.core.rigid_body import RigidBodyModel, rigid_body_model
 
 from .bench_model import BenchParams
 
@@ -90,10 +105,18 @@ class Environment:
         return (q - self.position) * self.side > 0.0
 
 
+LINK_DYNAMICS = ("decoupled", "urdf")
+
+
 @dataclass(frozen=True)
 class PlantParams:
     """Everything the plant needs beyond the actuator: link inertia M, link viscous
-    friction D_l, motor Coulomb F_c (regularised over v_c) and viscous D_m friction."""
+    friction D_l, motor Coulomb F_c (regularised over v_c) and viscous D_m friction, the
+    environment, and the rigid-body links (``links``, None: decoupled joints).
+
+    With ``links``, M is not the plant's inertia (that is M(q)) but the smallest inertia
+    each joint meets at q = 0, 1 / (M(0)^-1)_ii (the other joints free): what sets the
+    fastest joint resonance, for the choice of the RK4 step."""
 
     M: np.ndarray
     D_l: np.ndarray
@@ -101,15 +124,45 @@ class PlantParams:
     D_m: np.ndarray
     v_c: float
     environment: Environment
+    links: RigidBodyModel | None = None
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any], n: int) -> "PlantParams":
-        """Validate the ``plant`` section of a system file."""
+    def from_system(cls, system: "SystemConfig") -> "PlantParams":
+        """The ``plant`` section of a loaded system, with its robot description and gravity
+        for ``link_dynamics: urdf``."""
+        g = system.gravity.g if system.gravity.model == "urdf" else 0.0
+        if system.gravity.model == "pendulum" and system.plant.get("link_dynamics") == "urdf":
+            raise ConfigError("gravity.model", "pendulum is a per-joint model; the coupled links "
+                                               "(plant.link_dynamics: urdf) take tau_g from the robot "
+                                               "description: use gravity model urdf (or none)")
+        return cls.from_dict(system.plant, system.n, description=system.robot_description,
+                             joint_names=system.joint_names, g=g)
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any], n: int, *, description: str | Path | None = None,
+                  joint_names: Sequence[str] = (), g: float = 0.0) -> "PlantParams":
+        """Validate the ``plant`` section of a system file (``description``, ``joint_names``
+        and ``g``: the system's, for ``link_dynamics: urdf``)."""
         require_keys("plant", d, ("M", "D_l", "motor_coulomb", "motor_viscous", "coulomb_velocity",
-                                  "end_stop"))
-        if "M" not in d:
-            raise ConfigError("plant.M", "missing")
-        M = as_joint_array("plant.M", d["M"], n)
+                                  "end_stop", "link_dynamics"))
+        kind = d.get("link_dynamics", "decoupled")
+        if kind not in LINK_DYNAMICS:
+            raise ConfigError("plant.link_dynamics", f"expected one of {', '.join(LINK_DYNAMICS)}, got {kind!r}")
+        links: RigidBodyModel | None = None
+        if kind == "urdf":
+            if "M" in d:
+                raise ConfigError("plant.M", "link_dynamics urdf takes the link inertias from the robot "
+                                             "description: remove M")
+            if description is None:
+                raise ConfigError("plant.link_dynamics", "urdf needs the system's robot_description")
+            links = rigid_body_model(description, joint_names, g)
+            if links.n != n:
+                raise ConfigError("plant.link_dynamics", f"{links.n} joints in the description, {n} in the system")
+            M = 1.0 / np.diag(np.linalg.inv(links.mass_matrix(np.zeros(n))))
+        else:
+            if "M" not in d:
+                raise ConfigError("plant.M", "missing")
+            M = as_joint_array("plant.M", d["M"], n)
         check_range("plant.M", M, gt=0.0)
         D_l = as_joint_array("plant.D_l", d.get("D_l", 0.0), n)
         F_c = as_joint_array("plant.motor_coulomb", d.get("motor_coulomb", 0.0), n)
@@ -124,8 +177,11 @@ class PlantParams:
             raise ConfigError("plant.end_stop", "expected a mapping")
         require_keys("plant.end_stop", es, ("position", "stiffness", "damping", "side", "bilateral"))
         env = Environment.create(n, **dict(es))
-        return cls(M, D_l, F_c, D_m, float(v_c), env)
+        return cls(M, D_l, F_c, D_m, float(v_c), env, links)
 
+
+JointStates = list[tuple[float, float, float, float]]
+"""The plant state as one ``(q, qdot, theta, thetadot)`` per joint."""
 
 StepFn = Callable[..., tuple[float, float, float, float]]
 """``step(q, qdot, theta, thetadot, tau_m, tau_ext, h, m, du=0.0, e_half=1.0)``: ``m`` RK4
@@ -221,10 +277,17 @@ class FJRPlant:
         F_s = None if self.bench is None or self.bench.motor_static is None else self.bench.motor_static
         self._F_s = F_s
         self._v_s = 0.01 if self.bench is None else self.bench.stribeck_velocity
-        self.gravity: GravityModel = gravity if gravity is not None else NoGravity()
         self.n = actuator.n
+        #: the coupled links (None: decoupled joints)
+        self.links = params.links
+        if self.links is not None:
+            gravity = self._links_gravity(self.links, gravity)
+        self.gravity: GravityModel = gravity if gravity is not None else NoGravity()
         self._gravity_on = not isinstance(self.gravity, NoGravity)
         self._coulomb_on = bool(np.any(params.F_c > 0.0)) or F_s is not None
+        if self.links is not None:
+            self.steppers: tuple[StepFn, ...] = ()
+            return
         if isinstance(self.gravity, NoGravity):
             mgl = np.zeros(self.n)
         elif isinstance(self.gravity, PendulumGravity):
@@ -240,6 +303,21 @@ class FJRPlant:
                           float(mgl[j]), None if F_s is None else float(F_s[j]), self._v_s)
             for j in range(self.n))
 
+    @staticmethod
+    def _links_gravity(links: RigidBodyModel, gravity: GravityModel | None) -> GravityModel:
+        """The coupled links' own tau_g; a given model must be that one (same file and g)."""
+        if gravity is not None and not isinstance(gravity, NoGravity):
+            if not isinstance(gravity, UrdfGravity):
+                raise ConfigError("gravity", f"the coupled links take tau_g from their description, got "
+                                             f"{type(gravity).__name__}: use gravity model urdf (or none)")
+            m = gravity.model
+            if m.urdf.resolve() != links.urdf.resolve() or m.g != links.g or m.joint_names != links.joint_names:
+                raise ConfigError("gravity", f"the gravity model ({m.urdf.name}, g {m.g:g}) is not the links' "
+                                             f"({links.urdf.name}, g {links.g:g})")
+        elif gravity is not None and links.g != 0.0:
+            raise ConfigError("gravity", f"the links have gravity g {links.g:g} and the given model none")
+        return UrdfGravity(links) if links.g != 0.0 else NoGravity()
+
     def tau_j(self, x: np.ndarray) -> np.ndarray:
         """Joint torque (5)."""
         a = self.actuator
@@ -251,6 +329,8 @@ class FJRPlant:
         q, qdot = x[Q], x[QDOT]
         tj = self.tau_j(x)
         f = tj + tau_ext + p.environment.torque(q, qdot) - p.D_l * qdot
+        if self.links is not None:   # M(q)^-1 (f - C(q, qdot) qdot - tau_g(q))
+            return self.links.forward_dynamics(q, qdot, f), tj
         if self._gravity_on:
             f = f - self.gravity.tau_g(q)
         return f / p.M, tj
@@ -306,12 +386,67 @@ class FJRPlant:
         theta0 = q0 + tg / self.actuator.K_j
         return np.stack([q0, np.zeros(self.n), theta0, np.zeros(self.n)])
 
+    def advance(self, s: JointStates, tau_m: Sequence[float], tau_ext: Sequence[float], h: float, m: int,
+                du: Sequence[float] | None = None, e_half: Sequence[float] | None = None) -> JointStates:
+        """``m`` classical Runge-Kutta steps of ``h`` from the state ``s`` (one
+        ``(q, qdot, theta, thetadot)`` per joint), tau_ext held (zero-order hold) and tau_m
+        held, or following a current loop's lag when ``du`` and ``e_half`` are given (see
+        :data:`StepFn`).  Decoupled joints: one float kernel per joint
+        (:func:`joint_stepper`); coupled links: RK4 on the (4, N) state (:meth:`derivative`)."""
+        if self.links is None:
+            if du is None:
+                return [st(*c, u, e, h, m) for st, c, u, e in zip(self.steppers, s, tau_m, tau_ext)]
+            return [st(*c, u, e, h, m, d, eh) for st, c, u, e, d, eh in zip(self.steppers, s, tau_m, tau_ext, du, e_half)]
+        x = self._rk4_coupled(np.array(s, dtype=float).T, np.asarray(tau_m, dtype=float),
+                              np.asarray(tau_ext, dtype=float), h, m,
+                              None if du is None else np.asarray(du, dtype=float),
+                              None if e_half is None else np.asarray(e_half, dtype=float))
+        return [tuple(c) for c in x.T.tolist()]
+
+    def _rk4_coupled(self, x: np.ndarray, tau_m: np.ndarray, tau_ext: np.ndarray, h: float, m: int,
+                     du: np.ndarray | None, e_half: np.ndarray | None) -> np.ndarray:
+        """RK4 on the whole (4, N) state: the links' coupling acts at every stage."""
+        hh, h6 = 0.5 * h, h / 6.0
+        u1 = u2 = u3 = tau_m
+        f = self.derivative
+        for _ in range(m):
+            if du is not None and e_half is not None:   # the lag at the step's start, middle and end
+                u1 = tau_m + du
+                du = du * e_half
+                u2 = tau_m + du
+                du = du * e_half
+                u3 = tau_m + du
+            k1 = f(x, u1, tau_ext)
+            k2 = f(x + hh * k1, u2, tau_ext)
+            k3 = f(x + hh * k2, u2, tau_ext)
+            k4 = f(x + h * k3, u3, tau_ext)
+            x = x + h6 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        return x
+
     def step(self, x: np.ndarray, tau_m: np.ndarray, tau_ext: np.ndarray, h: float, m: int = 1) -> np.ndarray:
         """``m`` classical Runge-Kutta steps of ``h`` with tau_m and tau_ext held (zero-order
-        hold), joint by joint (:func:`joint_stepper`); a new (4, N) array."""
-        cols, tm, te = x.T.tolist(), tau_m.tolist(), tau_ext.tolist()
-        return np.array([st(*c, u, e, h, m) for st, c, u, e in zip(self.steppers, cols, tm, te)]).T
+        hold) (:meth:`advance`); a new (4, N) array."""
+        if self.links is not None:
+            return self._rk4_coupled(np.asarray(x, dtype=float), np.asarray(tau_m, dtype=float),
+                                     np.asarray(tau_ext, dtype=float), h, m, None, None)
+        return np.array(self.advance(x.T.tolist(), tau_m.tolist(), tau_ext.tolist(), h, m)).T
 
     def rk4(self, x: np.ndarray, tau_m: np.ndarray, tau_ext: np.ndarray, h: float) -> np.ndarray:
         """One classical Runge-Kutta step (:meth:`step` with m = 1)."""
         return self.step(x, tau_m, tau_ext, h, 1)
+
+    def energy(self, x: np.ndarray) -> float:
+        """The stored energy [J]: the links' and motors' kinetic energy, the joint springs,
+        the environment's spring and the links' gravity potential (decoupled: the pendulum's
+        mgl (1 - cos q); coupled: the description's, zero with the arm hanging at q = 0 only
+        if the description puts it so).  Without friction, damping, tau_m and tau_ext it is
+        constant along the plant's motion."""
+        a, p = self.actuator, self.params
+        q, qd, th, thd = x[Q], x[QDOT], x[THETA], x[THETADOT]
+        e = float(np.sum(0.5 * a.B * thd ** 2 + 0.5 * a.K_j * (th - q) ** 2 + p.environment.energy(q)))
+        if self.links is not None:
+            return e + self.links.kinetic_energy(q, qd) + (self.links.potential_energy(q) if self.links.g else 0.0)
+        e += float(np.sum(0.5 * p.M * qd ** 2))
+        if isinstance(self.gravity, PendulumGravity):
+            e += float(np.sum(self.gravity.mgl * (1.0 - np.cos(q))))
+        return e

@@ -98,6 +98,16 @@ def plot_scenario(r: SimResult, path: str | Path, title: str, joint: int = 0) ->
     return _save(fig, path)
 
 
+def plot_joints(r: SimResult, path: str | Path, title: str, joint_names: Sequence[str]) -> list[Path]:
+    """:func:`plot_scenario` for each joint: ``path`` itself for one joint, else
+    ``<stem>_<joint name><suffix>`` beside it, one per joint."""
+    p = Path(path)
+    if len(joint_names) == 1:
+        return [plot_scenario(r, p, title)]
+    return [plot_scenario(r, p.with_name(f"{p.stem}_{nm}{p.suffix}"), f"{nm}: {title}", j)
+            for j, nm in enumerate(joint_names)]
+
+
 def plot_map(rows: Sequence[dict], sigma_48, rate_hz: float, delay: int, path: str | Path) -> Path:
     """The dense Fig. 8 map: per K_e panel, the cells stable in the ideal continuous loop
     (light) and in the sampled loop (dark), and the curve of (48)."""

@@ -37,7 +37,7 @@ class Setup:
     def simulation(self, observer: ObserverParams | None = None) -> Simulation:
         """The closed loop; with ``observer``, the torque node's passivity observer in it."""
         grav = make_gravity(self.system.gravity)
-        plant = PlantParams.from_dict(self.system.plant, self.system.n)
+        plant = PlantParams.from_system(self.system)
         c = self.controller
         return Simulation(self.system.actuator, plant, c.impedance, c.torque, c.signal, grav, observer=observer,
                           bench=BenchParams.from_dict(self.system.bench, self.system.n, plant.F_c))
@@ -79,33 +79,53 @@ def verdict_summary(setup: Setup) -> dict[str, Any]:
             "worst_condition": cond.worst, "hurwitz": ex.hurwitz, "positive_real": ex.positive_real}
 
 
-def collision_summary(setup: Setup, r: SimResult, wall_time: float) -> dict[str, Any]:
-    """The JSON summary of a main-scenario run; the verdict comes from the response."""
+def _joint_summary(setup: Setup, r: SimResult, j: int) -> dict[str, Any]:
+    """The verdict and response figures of joint ``j`` after the collision."""
     t_c = setup.scenario.last_step_time
-    v = collision_verdict(r, t_c)
-    c = setup.controller
+    v = collision_verdict(r, t_c, joint=j)
     pre = r.window(1.0, t_c)
     hold = r.window(t_c - 0.5, t_c)
     return {
-        "law": c.torque.law,
-        "K_p": float(c.impedance.K_p[0]), "K_d": float(c.impedance.K_d[0]),
-        "sigma": None if c.torque.sigma is None else float(c.torque.sigma[0]),
-        "gains": {k: float(getattr(c.torque, k)[0]) for k in ("L_d", "L_p", "L_i", "P_w", "I_w")},
-        "configs": setup.names,
-        "t_collision": t_c,
         "stable_after_collision": v.stable,
         "saturation_fraction_after_collision": v.saturation_fraction,
         "final_saturation_fraction": v.final_saturation_fraction,
         "final_peak_to_peak": v.final_peak_to_peak,
         "growth_rate_after_collision": v.growth_rate if math.isfinite(v.growth_rate) else None,
         "bounce_peaks": v.bounce_peaks,
-        "saturation_fraction_before_collision": float(r.saturated[pre, 0].mean()) if pre.any() else 0.0,
-        "q_before_collision": float(np.mean(r.q[hold, 0])) if hold.any() else None,
-        "max_abs_qddot_error": float(np.max(np.abs(r.qddot_c[:, 0] - r.qddot[:, 0]))),
-        "passivity": verdict_summary(setup),
-        "simulated_seconds": float(r.t[-1] + (r.t[1] - r.t[0])) if r.t.size > 1 else 0.0,
-        "wall_time_s": wall_time,
+        "saturation_fraction_before_collision": float(r.saturated[pre, j].mean()) if pre.any() else 0.0,
+        "q_before_collision": float(np.mean(r.q[hold, j])) if hold.any() else None,
+        "max_abs_qddot_error": float(np.max(np.abs(r.qddot_c[:, j] - r.qddot[:, j]))),
     }
+
+
+def collision_summary(setup: Setup, r: SimResult, wall_time: float) -> dict[str, Any]:
+    """The JSON summary of a main-scenario run; the verdict comes from the response.
+
+    One joint: its verdict and figures.  N joints: ``joints`` has them per joint name, the
+    run is stable when every joint is, and the top-level figures are those of the joint
+    judged worst (``judged_joint``: the first unstable one, else the highest first bounce)."""
+    c = setup.controller
+    per = [_joint_summary(setup, r, j) for j in range(setup.system.n)]
+    worst = next((j for j, p in enumerate(per) if not p["stable_after_collision"]),
+                 max(range(len(per)), key=lambda j: per[j]["bounce_peaks"][0] if per[j]["bounce_peaks"] else 0.0))
+    out: dict[str, Any] = {
+        "law": c.torque.law,
+        "K_p": float(c.impedance.K_p[0]), "K_d": float(c.impedance.K_d[0]),
+        "sigma": None if c.torque.sigma is None else float(c.torque.sigma[0]),
+        "gains": {k: float(getattr(c.torque, k)[0]) for k in ("L_d", "L_p", "L_i", "P_w", "I_w")},
+        "configs": setup.names,
+        "t_collision": setup.scenario.last_step_time,
+        **per[worst],
+    }
+    if setup.system.n > 1:
+        out["stable_after_collision"] = all(p["stable_after_collision"] for p in per)
+        out["judged_joint"] = setup.system.joint_names[worst]
+        out["joints"] = {nm: {"K_p": float(c.impedance.K_p[j]), "K_d": float(c.impedance.K_d[j]), **per[j]}
+                         for j, nm in enumerate(setup.system.joint_names)}
+    out["passivity"] = verdict_summary(setup)
+    out["simulated_seconds"] = float(r.t[-1] + (r.t[1] - r.t[0])) if r.t.size > 1 else 0.0
+    out["wall_time_s"] = wall_time
+    return out
 
 
 def run_setup(setup: Setup, *, ideal: bool = False, progress: ProgressFn | None = None) -> SimResult:

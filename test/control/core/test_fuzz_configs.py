@@ -100,12 +100,18 @@ def test_controller_mutations_load_or_name_the_key(name, data, how) -> None:
     check(lambda x: controller_from_dict(x, actuator), d, path, how)
 
 
+def _joints(scenario: dict) -> int:
+    """The joint count a shipped scenario is written for: its q0's length."""
+    q0 = scenario.get("q0", 0.0)
+    return len(q0) if isinstance(q0, list) else 1
+
+
 @FUZZ
 @given(name=st.sampled_from(sorted(SCENARIOS)), data=st.data(), how=mutation)
 def test_scenario_mutations_load_or_name_the_key(name, data, how) -> None:
     d = SCENARIOS[name]
     path = data.draw(st.sampled_from(leaves(d)))
-    check(lambda x: scenario_from_dict(x, 1), d, path, how)
+    check(lambda x: scenario_from_dict(x, _joints(d)), d, path, how)
 
 
 def test_the_shipped_files_load_unmutated() -> None:
@@ -114,7 +120,7 @@ def test_the_shipped_files_load_unmutated() -> None:
     for name, d in CONTROLLERS.items():
         controller_from_dict(d, system_from_dict(SYSTEMS[PAIRS.get(name, "table2_svea")]).actuator)
     for d in SCENARIOS.values():
-        scenario_from_dict(d, 1)
+        scenario_from_dict(d, _joints(d))
 
 
 @pytest.mark.parametrize("text", ["K_j: [", "\tx: 1", "a: *b"])

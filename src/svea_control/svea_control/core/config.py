@@ -164,12 +164,13 @@ def system_from_dict(d: Mapping[str, Any], base_dir: str | Path | None = None) -
     if "tau_m_max" not in a:   # a motor has a torque limit: never assumed absent
         raise ConfigError("actuator.tau_m_max", "missing: the motor torque limit [Nm] (.inf: none, simulation only)")
     actuator = ActuatorParams.create(a["B"], a["K_j"], a.get("D_j", 0.0), a["tau_m_max"], n=n)
+    names = listed if listed is not None else (described[0] if described is not None else default_joint_names(n))
     g = _section(d, "gravity", required=False)
     require_keys("gravity", g, ("model", "m", "l", "g"))
-    gravity = GravityParams.create(**dict(g), n=n)
+    gravity = GravityParams.create(**dict(g), n=n, description=None if described is None else described[1],
+                                   joint_names=names)
     plant = _section(d, "plant", required=False)
     bench = _section(d, "bench", required=False)
-    names = listed if listed is not None else (described[0] if described is not None else default_joint_names(n))
     return SystemConfig(n, actuator, gravity, plant, names, None if described is None else described[1], bench)
 
 

@@ -1,14 +1,18 @@
 """Gravity models tau_g(q) for the impedance law (6) and the feed-forward terms of
-(10), (16) and (44), with the time derivatives those terms need."""
+(10), (16) and (44), with the time derivatives those terms need: none, a pendulum per
+joint, or the rigid-body model of the robot description (:class:`UrdfGravity`)."""
 
 from __future__ import annotations
 
 import math
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
-from .params import GravityParams
+from .params import ConfigError, GravityParams
+
+if TYPE_CHECKING:
+    from .rigid_body import RigidBodyModel
 
 
 class GravityModel(Protocol):
@@ -71,8 +75,38 @@ class PendulumGravity:
         return self.mgl * (np.cos(q) * qddot - np.sin(q) * qdot * qdot)
 
 
+class UrdfGravity:
+    """tau_g(q) of the coupled links (3), from the robot description's inertias
+    (:class:`~svea_control.core.rigid_body.RigidBodyModel`); its derivatives along a
+    trajectory as :meth:`RigidBodyModel.tau_g_dot` and :meth:`RigidBodyModel.tau_g_ddot`
+    compute them.  A float q is one joint (a one-joint description)."""
+
+    def __init__(self, model: "RigidBodyModel") -> None:
+        self.model = model
+
+    def tau_g(self, q: np.ndarray) -> np.ndarray:
+        if type(q) is float:
+            return float(self.model.tau_g(q)[0])
+        return self.model.tau_g(q)
+
+    def tau_g_dot(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        if type(q) is float:
+            return float(self.model.tau_g_dot(q, qdot)[0])
+        return self.model.tau_g_dot(q, qdot)
+
+    def tau_g_ddot(self, q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray) -> np.ndarray:
+        if type(q) is float:
+            return float(self.model.tau_g_ddot(q, qdot, qddot)[0])
+        return self.model.tau_g_ddot(q, qdot, qddot)
+
+
 def make_gravity(params: GravityParams) -> GravityModel:
     """Build the model a :class:`GravityParams` selects."""
     if params.model == "pendulum":
         return PendulumGravity(params.m, params.l, params.g)
+    if params.model == "urdf":
+        from .rigid_body import rigid_body_model
+        if params.description is None:
+            raise ConfigError("gravity.model", "urdf needs the system's robot_description")
+        return UrdfGravity(rigid_body_model(params.description, params.joint_names, params.g))
     return NoGravity()

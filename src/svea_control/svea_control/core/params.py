@@ -8,6 +8,7 @@ naming the offending parameter; there is no silent fallback.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from types import SimpleNamespace
 from dataclasses import dataclass, field, fields
 from typing import Any, Iterable, Literal, Mapping
@@ -321,25 +322,39 @@ class SignalChainParams:
 
 @dataclass(frozen=True)
 class GravityParams:
-    """Gravity model selection: ``none`` or a per-joint pendulum m*g*l*sin(q)."""
+    """Gravity model selection: ``none``, a per-joint pendulum m*g*l*sin(q), or ``urdf``:
+    tau_g(q) of the coupled links from the robot description's inertias, with gravity
+    ``g`` along the description's -z (``description`` and ``joint_names`` come from the
+    system file's ``robot_description``)."""
 
-    model: Literal["none", "pendulum"] = "none"
+    model: Literal["none", "pendulum", "urdf"] = "none"
     m: np.ndarray = field(default_factory=lambda: np.zeros(1))
     l: np.ndarray = field(default_factory=lambda: np.zeros(1))
     g: float = 9.81
+    description: Path | None = None
+    joint_names: tuple[str, ...] = ()
 
     @classmethod
     def create(cls, model: str = "none", m: ArrayLike = 0.0, l: ArrayLike = 0.0,
-               g: float = 9.81, n: int = 1, prefix: str = "gravity") -> "GravityParams":
-        if model not in ("none", "pendulum"):
-            raise ConfigError(f"{prefix}.model", f"unknown gravity model {model!r}; expected 'none' or 'pendulum'")
+               g: float = 9.81, n: int = 1, prefix: str = "gravity", description: Path | None = None,
+               joint_names: tuple[str, ...] = ()) -> "GravityParams":
+        if model not in ("none", "pendulum", "urdf"):
+            raise ConfigError(f"{prefix}.model", f"unknown gravity model {model!r}; expected 'none', 'pendulum' "
+                                                 f"or 'urdf'")
         m_ = as_joint_array(f"{prefix}.m", m, n)
         l_ = as_joint_array(f"{prefix}.l", l, n)
         g_ = _check_scalar(f"{prefix}.g", g, ge=0.0)
         if model == "pendulum":
             check_range(f"{prefix}.m", m_, ge=0.0)
             check_range(f"{prefix}.l", l_, ge=0.0)
-        return cls(model, m_, l_, g_)  # type: ignore[arg-type]
+        if model == "urdf":
+            if description is None:
+                raise ConfigError(f"{prefix}.model", "urdf takes the links' inertias from the robot description: "
+                                                     "the system file needs robot_description")
+            if np.any(m_ != 0.0) or np.any(l_ != 0.0):
+                raise ConfigError(f"{prefix}.m", "urdf takes masses and lengths from the robot description; "
+                                                 "give only g")
+        return cls(model, m_, l_, g_, description, tuple(joint_names))  # type: ignore[arg-type]
 
 
 def require_keys(name: str, mapping: Mapping[str, Any], allowed: Iterable[str]) -> None:

@@ -56,7 +56,7 @@ def timing(run: RunData) -> dict[str, Any]:
 
 def analyze(run: RunData, joint: int = 0) -> dict[str, Any]:
     """All metrics of one run (JSON-ready)."""
-    plant = PlantParams.from_dict(run.system.plant, run.system.n)
+    plant = PlantParams.from_system(run.system)
     gains = impedance_gains(run)
     in_scen = run.t >= 0.0
     res: dict[str, Any] = {"file": str(run.path), "rate_hz": run.rate_hz, "cycles": int(run.t.size),

@@ -214,7 +214,7 @@ class PlantNode(JointHostNode):
                 description=f"{k} from {sys_file} (physical plant, read-only)", read_only=True)).value
         system = system_from_dict({"joints": n, **_nest(vals)})
         self.actuator = system.actuator
-        plant_params = PlantParams.from_dict(system.plant, n)
+        plant_params = PlantParams.from_system(system)
         self.plant = FJRPlant(system.actuator, plant_params, make_gravity(system.gravity),
                               BenchParams.from_dict(system.bench, n, plant_params.F_c))
         self.mode = g["mode"]
