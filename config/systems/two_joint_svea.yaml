@@ -3,9 +3,9 @@ description: >
   plant models N independent single links (C(q, qdot) = 0, no coupling inertia), each
   with the Table II values and its own end stop near q = 0.  Every per-joint value may be
   a scalar (the same for both joints) or a list of two; the actuator's lists below are
-  written out so that the file shows the layout.  The link values stay scalars: the
-  controllers' sampled passivity guard checks one link model (link_inertia, link_damping,
-  motor_damping) for every joint.  For tests and examples of joint names and multi-joint
+  written out so that the file shows the layout.  The link damping values stay scalars:
+  the controllers' sampled passivity guard checks one link_damping and motor_damping for
+  every joint (its link_inertia is per joint, from plant.M).  For tests and examples of joint names and multi-joint
   topics.
 joints: 2
 joint_names: [joint_a, joint_b]

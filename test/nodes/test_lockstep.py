@@ -169,3 +169,52 @@ def test_lockstep_with_the_bench_model_reproduces_the_offline_simulator(domain, 
     assert dtm < 1e-9, f"max |tau_m_ros[k] - tau_m_sim[k-1]| = {dtm:.3g} Nm"
     assert np.std(rec["tau_j"][1:] - sim.tau_j[:-1]) > 0.02      # the noise is in the readings
     assert np.max(np.abs(sim.tau_m)) > 10.0
+
+
+ARM_SCENARIO = """name: planar2_short
+duration: 1.2
+q0: [0.0, 0.0]
+q_d:
+  - {t: 0.0, value: [0.5, 0.3]}
+  - {t: 0.6, value: [0.5, 0.9]}
+tau_ext:
+  - {start: 0.3, end: 0.5, value: [5.0, 0.0]}
+"""
+
+
+def test_lockstep_composed_arm_reproduces_the_offline_simulator(domain, tmp_path, raw_coverage):
+    """The coupled two-link arm (M(q) from its URDF, gravity compensated): lift against
+    gravity, a push on joint_a, joint_b into its stop; the ROS graph gives the offline
+    simulator's trajectory on both joints, named as the description names them."""
+    scenario = tmp_path / "arm.yaml"
+    scenario.write_text(ARM_SCENARIO)
+    summary, sim, rec, out = run_both(tmp_path, scenario, "planar2_svea", "sim_svea_tc_df", None, "composed")
+    logs = "\n".join(f"--- {p.name}\n{p.read_text()[-2000:]}" for p in sorted(out.glob("*.log")))
+    assert summary["completed"] and summary["clean_shutdown"], logs
+    assert summary["recorded_cycles"] == raw_coverage["cycles"] == 3600
+    assert not {f: n for f, n in raw_coverage.items() if f != "cycles" and n}
+    for f in ("q", "qdot", "tau_d"):
+        assert rec[f].shape == (3600, 2), f
+        d = np.max(np.abs(rec[f] - getattr(sim, f)))
+        assert d < 1e-9, f"max |{f}_ros - {f}_sim| = {d:.3g}"
+    assert np.max(np.abs(rec["tau_m"][1:] - sim.tau_m[:-1])) < 1e-9
+    # the run is not trivial: both links lifted against gravity, joint_b reached its stop
+    assert np.min(sim.q[-1]) > 0.25 and np.max(sim.q[:, 1]) > 0.6
+    from rosbags.highlevel import AnyReader
+    with AnyReader([out / "run"]) as r:
+        c = next(c for c in r.connections if c.topic == "/svea/joint_states")
+        _, _, raw = next(iter(r.messages(connections=[c])))
+        assert list(r.deserialize(raw, c.msgtype).name) == ["joint_a", "joint_b"]
+    # svea-analyze reads the arm's recording per joint, with the port's tau_g taken off
+    from svea_sim.analysis.report import analyze
+    from svea_sim.analysis.run import load_run
+    from svea_sim.metrics import collision_verdict
+    res = analyze(load_run(out / "run"))
+    assert set(res["joints"]) == {"joint_a", "joint_b"}
+    for j, nm in enumerate(("joint_a", "joint_b")):
+        v = collision_verdict(sim, 0.6, j)
+        got = res["joints"][nm]["collision"]
+        assert got["stable"] == v.stable
+        np.testing.assert_allclose(got["bounce_peaks_rad"], v.bounce_peaks[:10], atol=1e-9)
+    assert res["collision"]["stable"] == all(res["joints"][nm]["collision"]["stable"] for nm in res["joints"])
+    assert res["energy"]["passive"], res["energy"]

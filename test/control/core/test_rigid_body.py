@@ -145,3 +145,12 @@ def test_bad_descriptions_are_refused_with_the_reason(tmp_path):
         GravityParams.create("urdf", n=2)
     with pytest.raises(ConfigError, match="gravity.m.*give only g"):
         GravityParams.create("urdf", m=1.0, n=2, description=planar2(), joint_names=NAMES)
+
+
+def test_joint_inertia_bounds_are_the_range_of_M_jj_over_the_limits():
+    """M_aa = 0.6667 + 0.375 cos q_b over q_b in [-pi, pi]: 0.2917 to 1.0417; M_bb = 0.125 always."""
+    lo, hi = RigidBodyModel(planar2(), NAMES).joint_inertia_bounds()
+    base = I1 + M1 * LC1**2 + I2 + M2 * (L1**2 + LC2**2)
+    np.testing.assert_allclose(lo, [base - 2 * M2 * L1 * LC2, I2 + M2 * LC2**2], rtol=1e-3)
+    np.testing.assert_allclose(hi, [base + 2 * M2 * L1 * LC2, I2 + M2 * LC2**2], rtol=1e-6)
+

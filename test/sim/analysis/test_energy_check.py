@@ -68,3 +68,22 @@ def test_segments_restart_at_each_q_d_step() -> None:
 def test_largest_rise() -> None:
     assert largest_rise(np.array([3.0, 1.0, 2.5, 0.0, 1.0])) == (1.5, 2)
     assert largest_rise(np.array([3.0, 2.0, 1.0]))[0] == 0.0
+
+
+def test_work_against_gravity_is_stored_not_generated() -> None:
+    """The pendulum tau_g = m g l sin q under (6) with perfect tracking, tau_j = tau_pd + tau_g:
+    the link moves as the mass-spring-damper (gravity cancels) and only dissipates; the
+    1 - cos(0.2) of mgl = 9.81 Nm (0.196 J) it lifts goes into the potential. Left out of the
+    port (no gravity model), that work would be energy created."""
+    from svea_control.core import GravityParams
+    t = np.linspace(0.0, 4.0, 40001)
+    q, qdot = msd(t, 0.0, -0.2)
+    mgl = 9.81
+    tau_j = K_P * (-0.2 - q) - K_D * qdot + mgl * np.sin(q)
+    run = run_of(t, q, qdot, tau_j, np.full(t.size, -0.2))
+    run.system = SimpleNamespace(gravity=GravityParams.create("pendulum", m=2.0, l=0.5, g=9.81))
+    e = energy_check(run, np.array([K_P]))
+    assert e.passive and e.generated_J <= 1e-6
+    del run.system
+    e = energy_check(run, np.array([K_P]))
+    assert not e.passive and e.generated_J > e.tolerance_J

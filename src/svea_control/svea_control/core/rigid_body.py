@@ -16,6 +16,7 @@ model is built, so a decoupled system never loads it.
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, Sequence
@@ -140,6 +141,21 @@ class RigidBodyModel:
             d2 = (self.dtau_g_dq(q + h * u) - self.dtau_g_dq(q - h * u)) @ u / (2.0 * h)
             out = out + (s * s) * d2
         return out
+
+    def joint_inertia_bounds(self, samples: int = 2000, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """The smallest and largest M_jj(q) of each joint over its description's range of motion
+        (the zero pose and ``samples`` poses drawn uniformly within the joint limits, a fixed
+        ``seed``): the inertia joint j sees with the others held.  A joint without finite
+        limits is drawn over one turn."""
+        lo = np.array(self.model.lowerPositionLimit, dtype=float)
+        hi = np.array(self.model.upperPositionLimit, dtype=float)
+        bad = ~(np.isfinite(lo) & np.isfinite(hi) & (hi > lo))
+        lo[bad], hi[bad] = -math.pi, math.pi
+        rng = np.random.default_rng(seed)
+        poses = np.vstack([np.zeros(self.n), rng.uniform(lo, hi, size=(int(samples), self.n))])
+        d = np.array([np.diag(self._pin.crba(self.model, self.data, qp)) for qp in poses])   # Pinocchio order
+        d = d[:, self.idx] if not self._identity else d
+        return d.min(axis=0), d.max(axis=0)
 
     # -- energy -------------------------------------------------------------------------------
     def kinetic_energy(self, q: Any, qdot: Any) -> float:

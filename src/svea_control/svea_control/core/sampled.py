@@ -247,27 +247,42 @@ def spectral_radius(Phi: np.ndarray) -> float:
 class Link:
     """The link side of the sampled loop: inertia M, viscous friction D_l, and an
     environment spring K_e and damper D_e on it; D_m is the motor's viscous friction
-    (physical, not part of the law; 0 in the paper's model (4))."""
+    (physical, not part of the law; 0 in the paper's model (4)).
 
-    M: float = 1.0
+    ``M`` is one inertia for every joint, or a tuple of one per joint: on a coupled arm
+    each joint sees its own (docs/theory.md, the coupled arm)."""
+
+    M: float | tuple[float, ...] = 1.0
     D_l: float = 0.0
     K_e: float = 0.0
     D_e: float = 0.0
     D_m: float = 0.0
 
     def __post_init__(self) -> None:
-        if isinstance(self.M, bool) or not isinstance(self.M, (int, float)) or not (
-                math.isfinite(self.M) and self.M > 0.0):
-            raise ConfigError("M", f"the link inertia must be finite and > 0, got {self.M!r}")
+        for m in (self.M if isinstance(self.M, tuple) else (self.M,)):
+            if isinstance(m, bool) or not isinstance(m, (int, float)) or not (math.isfinite(m) and m > 0.0):
+                raise ConfigError("M", f"the link inertia must be finite and > 0, got {self.M!r}")
+        if isinstance(self.M, tuple) and not self.M:
+            raise ConfigError("M", "no link inertia given")
         for name in ("D_l", "K_e", "D_e", "D_m"):
             _nonneg(name, getattr(self, name))
+
+    def inertia(self, j: int) -> float:
+        """The inertia joint ``j`` sees."""
+        if not isinstance(self.M, tuple):
+            return float(self.M)
+        if len(self.M) == 1:
+            return float(self.M[0])
+        if j >= len(self.M):
+            raise ConfigError("M", f"{len(self.M)} link inertias, no value for joint {j}")
+        return float(self.M[j])
 
 
 def _link_plant(actuator: ActuatorParams, j: int, link: Link) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(A, b, S) of the plant (3)-(5) of joint ``j`` on its link and environment:
     [q, qdot, theta, thetadot]' = A x + b tau_m, and S x the exact signals at a sample."""
     B, K, Dj = _joint(actuator, j)
-    M, Dq = link.M, link.D_l + link.D_e
+    M, Dq = link.inertia(j), link.D_l + link.D_e
     A = np.array([[0.0, 1.0, 0.0, 0.0],
                   [-(K + link.K_e) / M, -(Dj + Dq) / M, K / M, Dj / M],
                   [0.0, 0.0, 0.0, 1.0],

@@ -99,6 +99,27 @@ def _link_value(c: ControllerContext, key: str, param: str) -> float:
     return first
 
 
+def _link_inertia(c: ControllerContext) -> list[float]:
+    """The sampled guard's link inertia per joint: the system file's plant.M (one for every
+    joint, or a list), or for coupled links the smallest M_jj(q) each joint meets over the
+    description's range of motion (:meth:`RigidBodyModel.joint_inertia_bounds`)."""
+    if c.plant.get("link_dynamics") == "urdf":
+        from svea_control.core.rigid_body import rigid_body_model
+        if c.system.robot_description is None:
+            raise ConfigError("plant.link_dynamics", "urdf needs the system's robot_description")
+        lo, _ = rigid_body_model(c.system.robot_description, c.system.joint_names, 0.0).joint_inertia_bounds()
+        return [float(x) for x in lo]
+    v = c.plant.get("M", 0.0)
+    vals = v if isinstance(v, (list, tuple)) else [v] * c.n
+    try:
+        out = [float(x) for x in vals]
+    except (TypeError, ValueError):
+        raise ConfigError("plant.M", f"expected a number or a list of numbers, got {v!r}") from None
+    if len(out) != c.n:
+        raise ConfigError("plant.M", f"expected 1 or {c.n} values, got {len(out)}")
+    return out
+
+
 def controller_tail(peer: str, peer_role: str, trigger_help: str, triggers: tuple[str, ...]) -> tuple[Param, ...]:
     """The parameters every controller declares last: the guard, the peer, the wiring."""
     return (
@@ -120,8 +141,9 @@ def controller_tail(peer: str, peer_role: str, trigger_help: str, triggers: tupl
               lo=0.0, hi=1e9, read_only=True),
         Param("guard_D_e_max", "double", 10.0, "largest environment damper the sampled guard checks",
               unit="Nm s/rad", lo=0.0, hi=1e6, read_only=True),
-        Param("link_inertia", "double", Derived("system_file: plant.M", lambda c: _link_value(c, "M", "link_inertia")),
-              "link inertia (hardware)", unit="kg m^2", lo=0.0, read_only=True),
+        Param("link_inertia", "double[]", Derived("system_file: plant.M, or with link_dynamics urdf the smallest "
+                                                  "M_jj(q) of the robot description", _link_inertia),
+              "the link inertia each joint sees (hardware)", unit="kg m^2", lo=0.0, read_only=True, per_joint=True),
         Param("link_damping", "double", Derived("system_file: plant.D_l",
                                                 lambda c: _link_value(c, "D_l", "link_damping")),
               "link viscous friction (hardware)", unit="Nm s/rad", lo=0.0, read_only=True),
@@ -239,15 +261,15 @@ class ControllerNode(ManagedNode):
         linear effects of the system file's bench section, and this node's signal chain."""
         if not v["sampled_guard"]:
             return None
-        if not v["link_inertia"] > 0.0:
-            raise ConfigError("link_inertia", "the sampled guard needs the link inertia: set link_inertia (or "
-                              "plant.M in the system file), or turn sampled_guard off")
+        if not all(m > 0.0 for m in v["link_inertia"]):
+            raise ConfigError("link_inertia", "the sampled guard needs the link inertia of every joint: set "
+                              "link_inertia (or plant.M in the system file), or turn sampled_guard off")
         delay = int(v["guard_delay_cycles"])
         if delay < 0:
             delay = 0 if v["trigger"] == "direct" else 1
         bench = BenchParams.from_dict(self.system.bench, self.system.n)   # the test bench's linear effects
         return SampledGuard(float(v["rate_hz"]), delay,
-                            Link(M=float(v["link_inertia"]), D_l=float(v["link_damping"]),
+                            Link(M=tuple(float(m) for m in v["link_inertia"]), D_l=float(v["link_damping"]),
                                  D_m=float(v["motor_damping"])), float(v["guard_K_e_max"]), float(v["guard_D_e_max"]),
                             tuple(bench.linear(j) for j in range(self.system.n)),
                             chain_from_params(v, self.ctl.signal) if v["guard_signal_chain"] else None)

@@ -2,11 +2,15 @@
 (tau_j = tau_d), driven by the recorded q_d and tau_ext, against the same
 environment:  M qddot = tau_d(q, qdot, q_d) + tau_ext + tau_env(q, qdot) - D_l qdot.
 
-Gravity, when modelled, is compensated exactly by (6) and cancels, so the loop is
-linear in each contact regime (free, or in contact with the end-stop spring and
-damper): each row is advanced with the exact zero-order-hold discretisation of the
-regime the row starts in (q_d, tau_ext held over the row).  A contact that begins
-or ends inside a row is taken at the next row (3 kHz: 0.33 ms)."""
+Gravity, when modelled, is compensated exactly by (6) and cancels, so for decoupled
+joints the loop is linear in each contact regime (free, or in contact with the end-stop
+spring and damper): each row is advanced with the exact zero-order-hold discretisation
+of the regime the row starts in (q_d, tau_ext held over the row).  A contact that begins
+or ends inside a row is taken at the next row (3 kHz: 0.33 ms).
+
+Coupled links (``plant.link_dynamics: urdf``) are not linear: M(q) qddot + C(q, qdot) qdot
+= tau_d + tau_ext + tau_env - D_l qdot, integrated with RK4 (four steps a row, the
+links' model without gravity, which (6) cancels)."""
 
 from __future__ import annotations
 
@@ -33,6 +37,8 @@ def ideal_impedance_response(t: np.ndarray, q0: np.ndarray, qdot0: np.ndarray, q
                              gravity_cfg: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
     """q, qdot of the ideal closed loop at the rows of ``t`` (uniformly spaced)."""
     law = ImpedanceController(gains)  # the PD part of (6); tau_g cancels against gravity
+    if plant.links is not None:
+        return _coupled_response(t, q0, qdot0, q_d, tau_ext, law, plant)
     env = plant.environment
     n, K = q0.size, t.size
     dt = float(np.median(np.diff(t))) if K > 1 else 0.0
@@ -68,4 +74,36 @@ def ideal_impedance_response(t: np.ndarray, q0: np.ndarray, qdot0: np.ndarray, q
             P = np.where(c[:, None, None], P, Pf)
             G = np.where(c[:, None], G, Gf)
         x0, x1 = P[:, 0, 0] * x0 + P[:, 0, 1] * x1 + G[:, 0] * u, P[:, 1, 0] * x0 + P[:, 1, 1] * x1 + G[:, 1] * u
+    return q, qd
+
+
+def _coupled_response(t: np.ndarray, q0: np.ndarray, qdot0: np.ndarray, q_d: np.ndarray, tau_ext: np.ndarray,
+                      law: ImpedanceController, plant: PlantParams, steps: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    """The ideal impedance on coupled links: RK4 on (q, qdot) of the rigid-body model."""
+    from svea_control.core.rigid_body import rigid_body_model
+    links = plant.links
+    assert links is not None
+    free = rigid_body_model(links.urdf, links.joint_names, 0.0)   # tau_g is cancelled by (6)
+    env, D_l = plant.environment, plant.D_l
+    K, n = t.size, q0.size
+    dt = float(np.median(np.diff(t))) if K > 1 else 0.0
+    q, qd = np.empty((K, n)), np.empty((K, n))
+    x, v = np.array(q0, dtype=float), np.array(qdot0, dtype=float)
+
+    def acc(x: np.ndarray, v: np.ndarray, qdi: np.ndarray, te: np.ndarray) -> np.ndarray:
+        return free.forward_dynamics(x, v, law.tau_pd(x, v, qdi) + te + env.torque(x, v) - D_l * v)
+
+    h = dt / steps
+    for i in range(K):
+        q[i], qd[i] = x, v
+        if i + 1 == K:
+            break
+        qdi, te = q_d[i], np.where(np.isfinite(tau_ext[i]), tau_ext[i], 0.0)   # a row without tau_ext: none
+        for _ in range(steps):
+            a1 = acc(x, v, qdi, te)
+            a2 = acc(x + 0.5 * h * v, v + 0.5 * h * a1, qdi, te)
+            a3 = acc(x + 0.5 * h * (v + 0.5 * h * a1), v + 0.5 * h * a2, qdi, te)
+            a4 = acc(x + h * (v + 0.5 * h * a2), v + h * a3, qdi, te)
+            x, v = (x + h * v + h * h / 6.0 * (a1 + a2 + a3),
+                    v + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4))
     return q, qd

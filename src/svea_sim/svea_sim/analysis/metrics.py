@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from svea_control.core.gravity import make_gravity
 from svea_control.core.observer import ObserverParams, PassivityObserver
 
 from ..simulator import SimResult
@@ -87,7 +88,8 @@ class EnergyCheck:
 
     The actuator drives the link with tau_j; the desired impedance (6) stores
     S_vs = 1/2 K_p (q - q_d)^2 and dissipates through K_d.  With
-    G(t) = int tau_j dq + S_vs(t), the work the actuator did on the link beyond what
+    G(t) = int (tau_j - tau_g) dq + S_vs(t) (tau_g of the system's gravity model: the work
+    against gravity is stored in the links, not created), the work the actuator did on the link beyond what
     its virtual spring released, ``generated`` is the largest rise G(t2) - G(t1),
     t1 <= t2, within a stretch (summed over joints): energy the actuator created over
     some interval.  The ideal impedance has dG/dt = -K_d qdot^2 <= 0; a passive inner
@@ -130,6 +132,9 @@ def energy_check(run: RunData, K_p: np.ndarray, tol_abs: float = 0.02, tol_rel: 
     S = virtual_spring_energy(run, K_p)
     ok = np.isfinite(S) & np.all(np.isfinite(run.tau_j), axis=1) & np.all(np.isfinite(run.qdot), axis=1)
     starts = q_d_steps(run) + [run.t.size]
+    # the port is (-qdot, tau_j - tau_g): the work against gravity is stored, not created
+    system = getattr(run, "system", None)   # a SimResult has none: its tau_j is the port torque
+    gravity = make_gravity(system.gravity) if system is not None else None
     curve = np.full(run.t.size, np.nan)
     segs, s_ref = [], 0.0
     dt = float(np.median(np.diff(run.t))) if run.t.size > 1 else 1.0
@@ -138,7 +143,7 @@ def energy_check(run: RunData, K_p: np.ndarray, tol_abs: float = 0.02, tol_rel: 
         idx = idx[ok[idx]]
         if idx.size < 2:
             continue
-        obs = PassivityObserver(run.q.shape[1], dt, ObserverParams(tol_abs=tol_abs, tol_rel=tol_rel))
+        obs = PassivityObserver(run.q.shape[1], dt, ObserverParams(tol_abs=tol_abs, tol_rel=tol_rel), gravity)
         best, at = 0.0, int(idx[0])
         for i in idx:
             obs.observe(run.q[i], run.qdot[i], run.tau_j[i], run.q_d[i], K_p)

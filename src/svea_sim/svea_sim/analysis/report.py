@@ -55,7 +55,9 @@ def timing(run: RunData) -> dict[str, Any]:
 
 
 def analyze(run: RunData, joint: int = 0) -> dict[str, Any]:
-    """All metrics of one run (JSON-ready)."""
+    """All metrics of one run (JSON-ready): the impedance, the steps and the collision of
+    ``joint`` at the top level; for N joints each joint's under ``joints`` (by name), and
+    the top-level collision is stable only when every joint's is."""
     plant = PlantParams.from_system(run.system)
     gains = impedance_gains(run)
     in_scen = run.t >= 0.0
@@ -69,17 +71,42 @@ def analyze(run: RunData, joint: int = 0) -> dict[str, Any]:
     res["saturation_fraction"] = saturation_fraction(run, in_scen)
     # ideal impedance from the first scenario row with a state
     ok = np.flatnonzero(in_scen & np.isfinite(run.q[:, 0]) & np.isfinite(run.q_d[:, 0]))
-    steps = q_d_steps(run, joint)
+    q_id = i0 = None
     if ok.size > 1:
         i0 = int(ok[0])
         sl = slice(i0, None)
-        qd = ffill(run.q_d[sl])
-        q_id, _ = ideal_impedance_response(run.t[sl], run.q[i0], run.qdot[i0], qd, run.tau_ext[sl], gains,
-                                           plant, run.system.gravity)
+        q_id, _ = ideal_impedance_response(run.t[sl], run.q[i0], run.qdot[i0], ffill(run.q_d[sl]), run.tau_ext[sl],
+                                           gains, plant, run.system.gravity)
+        res["_ideal_q"] = q_id
+    sim = to_sim_result(run)
+    per = [_joint_metrics(run, sim, j, q_id, i0) for j in range(run.q.shape[1])]
+    res.update(per[joint])
+    if len(per) > 1:
+        names = run.system.joint_names
+        res["joints"] = {names[j]: per[j] for j in range(len(per))}
+        if all("collision" in p for p in per):
+            res["collision"] = dict(per[joint]["collision"],
+                                    stable=all(p["collision"]["stable"] for p in per))
+    e = energy_check(run, gains.K_p)
+    res["energy"] = {"passive": e.passive, "generated_J": e.generated_J, "tolerance_J": e.tolerance_J,
+                     "port_energy_J": e.port_energy_J, "segments": e.segments}
+    res["_energy_curve"] = e.curve_J
+    res["timing"] = timing(run)
+    res["messages"] = run.counts
+    return res
+
+
+def _joint_metrics(run: RunData, sim: Any, joint: int, q_id: np.ndarray | None, i0: int | None) -> dict[str, Any]:
+    """Joint ``joint``'s distance to the ideal impedance, its step responses and its
+    collision verdict."""
+    res: dict[str, Any] = {}
+    if q_id is not None and i0 is not None:
+        sl = slice(i0, None)
         err = run.q[sl] - q_id
         good = np.isfinite(err[:, joint])
         res["impedance"] = {"rms_rad": float(np.sqrt(np.mean(err[good, joint] ** 2))),
                             "max_rad": float(np.max(np.abs(err[good, joint])))}
+        steps = q_d_steps(run, joint)
         ends = steps[1:] + [run.t.size]
         resp = []
         for a, b in zip(steps, ends):
@@ -98,8 +125,6 @@ def analyze(run: RunData, joint: int = 0) -> dict[str, Any]:
                          "settling_time_s": m.settling_time_s, "ideal_overshoot_percent": i.overshoot_percent,
                          "ideal_settling_time_s": i.settling_time_s})
         res["steps"] = resp
-        res["_ideal_q"] = q_id
-    sim = to_sim_result(run)
     if run.scenario is not None and run.scenario.q_d_steps:
         t_col = run.scenario.last_step_time
         if float(run.t[-1]) - t_col >= 0.5:
@@ -108,12 +133,6 @@ def analyze(run: RunData, joint: int = 0) -> dict[str, Any]:
             res["collision"] = {"t": t_col, "stable": v.stable, "bounce_peaks_rad": v.bounce_peaks[:10],
                                 "saturation_fraction": v.saturation_fraction,
                                 "final_peak_to_peak_rad": v.final_peak_to_peak}
-    e = energy_check(run, gains.K_p)
-    res["energy"] = {"passive": e.passive, "generated_J": e.generated_J, "tolerance_J": e.tolerance_J,
-                     "port_energy_J": e.port_energy_J, "segments": e.segments}
-    res["_energy_curve"] = e.curve_J
-    res["timing"] = timing(run)
-    res["messages"] = run.counts
     return res
 
 
@@ -160,6 +179,16 @@ def markdown(res: dict[str, Any]) -> str:
         peaks = ", ".join(f"{1e3 * p:.1f}" for p in c["bounce_peaks_rad"][:6])
         lines.append(f"| after the collision at {c['t']:.2f} s | {'stable' if c['stable'] else 'NOT stable'}, "
                      f"bounces [mrad] {peaks}, saturated {f(c['saturation_fraction'])} |")
+    for nm, jr in r.get("joints", {}).items():
+        c = jr.get("collision")
+        imp = jr.get("impedance")
+        parts = []
+        if imp is not None:
+            parts.append(f"vs ideal impedance RMS {f(imp['rms_rad'])} rad")
+        if c is not None:
+            peaks = ", ".join(f"{1e3 * p:.1f}" for p in c["bounce_peaks_rad"][:4])
+            parts.append(f"{'stable' if c['stable'] else 'NOT stable'} after the collision, bounces [mrad] {peaks}")
+        lines.append(f"| {nm} | {'; '.join(parts) or '-'} |")
     e = r["energy"]
     lines.append(f"| actuator energy generated (max over constant-q_d stretches) [J] | {f(e['generated_J'])} (tolerance "
                  f"{f(e['tolerance_J'])}): {'passive' if e['passive'] else 'NOT passive'} |")

@@ -212,7 +212,11 @@ class PlantNode(JointHostNode):
         for k, v in flat.items():   # named by the system file: documented as a group in SCHEMA
             vals[k] = self.declare_parameter(k, _as_param(v), ParameterDescriptor(
                 description=f"{k} from {sys_file} (physical plant, read-only)", read_only=True)).value
-        system = system_from_dict({"joints": n, **_nest(vals)})
+        # the robot description (joint names, and the links of link_dynamics / gravity urdf) is
+        # the system file's, found beside it as load_system finds it
+        sys_path = resolve_config(sys_file, "systems")
+        described = {k: raw[k] for k in ("robot_description", "joint_names") if k in raw}
+        system = system_from_dict({"joints": n, **described, **_nest(vals)}, sys_path.parent)
         self.actuator = system.actuator
         plant_params = PlantParams.from_system(system)
         self.plant = FJRPlant(system.actuator, plant_params, make_gravity(system.gravity),
