@@ -218,3 +218,17 @@ def test_lockstep_composed_arm_reproduces_the_offline_simulator(domain, tmp_path
         np.testing.assert_allclose(got["bounce_peaks_rad"], v.bounce_peaks[:10], atol=1e-9)
     assert res["collision"]["stable"] == all(res["joints"][nm]["collision"]["stable"] for nm in res["joints"])
     assert res["energy"]["passive"], res["energy"]
+
+
+def test_lockstep_composed_lwr7_reproduces_the_offline_simulator(domain, tmp_path, raw_coverage):
+    """The 7-joint arm, half a second of its main scenario (the lift against gravity): the
+    graph gives the offline simulator's seven trajectories, under the description's names."""
+    from svea_control.core.config import resolve_config
+    summary, sim, rec, out = run_both(tmp_path, resolve_config("lwr7_main", "scenarios"), "lwr7", "sim_svea_tc_df",
+                                      0.5, "composed")
+    assert summary["completed"] and summary["clean_shutdown"]
+    assert summary["recorded_cycles"] == raw_coverage["cycles"] == 1500
+    assert rec["q"].shape == (1500, 7)
+    for f in ("q", "qdot", "tau_d"):
+        assert np.max(np.abs(rec[f] - getattr(sim, f))) < 1e-9, f
+    assert np.max(np.abs(sim.q[-1] - sim.q[0])) > 0.05      # it moved

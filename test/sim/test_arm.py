@@ -172,3 +172,22 @@ def test_svea_sim_run_judges_and_plots_each_joint(tmp_path):
     assert s["judged_joint"] == "joint_a" and s["bounce_peaks"] == a["bounce_peaks"]
     for nm in ("joint_a", "joint_b"):
         assert (tmp_path / f"arm_{nm}.png").stat().st_size > 10_000
+
+
+def test_lwr7_holds_its_pose_against_gravity_and_the_elbows_collision_dies_down():
+    """The 7-joint arm (config/systems/lwr7.yaml): the lifted pose is held against gravity by
+    every joint, and the elbow's bounces on its stop decay while the other joints hold."""
+    st = with_overrides(load_setup("lwr7", "sim_svea_tc_df", "lwr7_main"), duration=8.5)
+    sim = st.simulation(observer=ObserverParams())
+    r = sim.run(st.scenario)
+    q_d = np.array([0.0, -0.6, 0.0, -2.356, 0.0, 1.571, 0.785])
+    hold = r.window(1.5, 2.0)
+    np.testing.assert_allclose(r.q[hold], np.broadcast_to(q_d, r.q[hold].shape), atol=2e-3)
+    tg = sim.gravity.tau_g(q_d)
+    assert abs(tg[3]) > 10.0                        # the elbow carries the forearm and the wrist
+    np.testing.assert_allclose(r.tau_j[hold].mean(axis=0), tg, atol=0.2)
+    v = collision_verdict(r, 6.0, joint=3)
+    assert v.stable and len(v.bounce_peaks) >= 3 and max(r.q[r.t > 6.0, 3]) > -2.0
+    others = [j for j in range(7) if j != 3]
+    assert np.max(np.abs(r.q[r.t > 6.0][:, others] - q_d[others])) < 0.1
+    assert sim.observer.events == 0

@@ -154,3 +154,32 @@ def test_joint_inertia_bounds_are_the_range_of_M_jj_over_the_limits():
     np.testing.assert_allclose(lo, [base - 2 * M2 * L1 * LC2, I2 + M2 * LC2**2], rtol=1e-3)
     np.testing.assert_allclose(hi, [base + 2 * M2 * L1 * LC2, I2 + M2 * LC2**2], rtol=1e-6)
 
+
+
+# The identified model of config/robots/lwr7.urdf's source (Gaz et al. 2019): its gravity
+# vector, from the dynamic coefficients (the authors' get_GravityVector.m, g0 = 9.80665), for
+# joints 2, 3, 4, 6 and 7 at six poses (joint 1's axis is vertical: 0; joint 5's is left out)
+LWR7_POSES = [[0, -0.785, 0, -2.356, 0, 1.571, 0.785], [0.0, 0.0, 0.0, -0.1, 0.0, 0.1, 0.0],
+              [1.2, 0.9, -0.7, -1.5, 2.0, 2.5, -1.0], [-2.0, -1.2, 2.2, -2.8, -1.4, 0.4, 2.3],
+              [0.5, 1.5, 0.3, -0.8, 0.9, 3.2, 0.0], [-0.3, -1.6, -2.5, -2.0, 2.6, 1.0, -2.6]]
+LWR7_IDENTIFIED_TAU_G = [[-1.750219, -0.668005, 18.524992, 1.671384, 0.0],
+                         [-5.188806, 0.0, -1.499178, 1.685878, 0.0],
+                         [-40.136707, -13.091685, 14.997166, 0.792274, -0.033513],
+                         [17.808179, -12.73397, -4.659762, -0.909134, -0.016679],
+                         [-48.124095, 3.641289, 16.583623, 1.212568, -0.044206],
+                         [28.150307, 15.482614, -1.885283, -1.007506, -0.054779]]
+
+
+def test_lwr7_has_the_identified_gravity_of_its_source():
+    """The URDF is the paper's retrieved physical parameters, which reproduce its identified
+    dynamic coefficients closely (within 0.25 Nm of up to 48 Nm here), not exactly."""
+    names = tuple(f"joint{i}" for i in range(1, 8))
+    m = RigidBodyModel(resolve_description("lwr7"), names, g=9.80665)
+    for q, ref in zip(LWR7_POSES, LWR7_IDENTIFIED_TAU_G):
+        tg = m.tau_g(np.array(q))
+        assert abs(tg[0]) < 1e-12
+        np.testing.assert_allclose(tg[[1, 2, 3, 5, 6]], ref, atol=0.25)
+    # and it is a rigid body: M(q) symmetric positive definite, the links' masses 16.1 kg
+    M = m.mass_matrix(np.array(LWR7_POSES[2]))
+    assert np.allclose(M, M.T) and np.all(np.linalg.eigvalsh(M) > 0)
+    assert sum(m.model.inertias[i].mass for i in range(1, 8)) == pytest.approx(16.062, abs=1e-3)
