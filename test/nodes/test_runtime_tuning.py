@@ -374,3 +374,32 @@ def test_sampled_guard_takes_the_bench_effects_of_the_system_file(ros, controlle
         assert part in res.reason, res.reason
     res = set_one(ros, tc, "sigma", [12.0])
     assert res.successful, res.reason
+
+
+@pytest.fixture
+def arm_controllers(procs, ros):
+    """Both nodes on the coupled two-link arm (planar2_svea: link_inertia per joint, the
+    smallest M_jj(q) of its description, 0.29 and 0.125 kg m^2), at the shipped 3 kHz."""
+    args = ["-p", "system_file:=planar2_svea"]
+    torque = procs.start("torque_controller", TORQUE_MODULE, args)
+    imp = procs.start("impedance_controller", IMPEDANCE_MODULE, args)
+    tc, ic = ros.param_client(TORQUE), ros.param_client(IMPEDANCE)
+    ros.wait_diag(TORQUE, lambda d: True, timeout=20.0)
+    ros.wait_diag(IMPEDANCE, lambda d: True, timeout=20.0)
+    assert torque.alive() and imp.alive(), procs.describe()
+    return tc, ic
+
+
+def test_on_an_arm_each_joints_change_is_judged_on_its_own_link(ros, arm_controllers):
+    _, ic = arm_controllers
+    assert get_values(ros, ic, ["link_inertia"])["link_inertia"] == pytest.approx([0.2917, 0.125], rel=1e-3)
+    # K_d = 80 on the light second link: its sampled loop is unstable against the stiff end
+    # of the springs (a pole K_d / M_bb = 640 1/s, two periods from the sample time at 3 kHz);
+    # the heavier first link holds the same damping
+    res = set_one(ros, ic, "damping", [20.0, 80.0])
+    assert not res.successful
+    assert "on joint 1 (link inertia 0.125 kg m^2)" in res.reason, res.reason
+    assert get_values(ros, ic, ["damping"])["damping"] == pytest.approx([20.0, 20.0])
+    res = set_one(ros, ic, "damping", [80.0, 20.0])
+    assert res.successful, res.reason
+    assert get_values(ros, ic, ["damping"])["damping"] == pytest.approx([80.0, 20.0])

@@ -502,7 +502,8 @@ class RobustReport:
 
     ``spectral_radius``: the largest over the grid (< 1: stable for all);
     ``decay_rate`` = -rate ln(spectral_radius) [1/s], the slowest decay as a
-    continuous-time rate (< 0: the growth rate); ``worst``: the (K_e, D_e) where it occurs."""
+    continuous-time rate (< 0: the growth rate); ``worst``: the (K_e, D_e) where it occurs,
+    ``worst_joint`` the joint (of ``joints``) and ``worst_inertia`` its link inertia."""
 
     rate_hz: float
     delay_cycles: int
@@ -513,6 +514,9 @@ class RobustReport:
     worst: tuple[float, float]
     bench: Bench = NO_BENCH
     chain: SignalChainParams | None = None
+    worst_joint: int = 0
+    joints: int = 1
+    worst_inertia: float = 1.0
 
     @property
     def decay_rate(self) -> float:
@@ -525,8 +529,10 @@ class RobustReport:
                 f"against springs up to {self.K_e_max:g} N m/rad and dampers up to {self.D_e_max:g} N m s/rad")
         K_e, D_e = self.worst
         state = "stable" if self.stable else "UNSTABLE"
+        where = (f" on joint {self.worst_joint} (link inertia {self.worst_inertia:.4g} kg m^2)"
+                 if self.joints > 1 else "")
         return (f"{head}: {state}, spectral radius {self.spectral_radius:.6f} (decay rate "
-                f"{self.decay_rate:+.4g} 1/s) at K_e = {K_e:g}, D_e = {D_e:g}")
+                f"{self.decay_rate:+.4g} 1/s) at K_e = {K_e:g}, D_e = {D_e:g}{where}")
 
 
 def _effects_text(b: Bench, chain: SignalChainParams | None) -> str:
@@ -568,17 +574,18 @@ def robust_check(actuator: ActuatorParams, impedance: ImpedanceGains, torque: To
     base = link or Link()
     laws = law_maps(actuator, impedance, torque, dt)
     Ks, Ds = environment_grid(K_e_max, D_e_max)
-    worst, rho_max = (0.0, 0.0), -math.inf
+    worst, rho_max, worst_j = (0.0, 0.0), -math.inf, 0
     for K_e in Ks:
         for D_e in Ds:
             env = Link(base.M, base.D_l, float(K_e), float(D_e), base.D_m)
             for j in range(actuator.n):
                 r = spectral_radius(_closed_matrix(laws[j], actuator, j, dt, delay, env, _bench_of(bench, j), chain))
                 if r > rho_max:
-                    rho_max, worst = r, (float(K_e), float(D_e))
+                    rho_max, worst, worst_j = r, (float(K_e), float(D_e)), j
     extra = max(_bench_of(bench, j).actuation_delay for j in range(actuator.n))
     return RobustReport(float(rate_hz), delay + extra, K_e_max, D_e_max, bool(rho_max < 1.0), rho_max, worst,
-                        _bench_of(bench, 0) if actuator.n else NO_BENCH, chain)
+                        _bench_of(bench, 0) if actuator.n else NO_BENCH, chain, worst_j, actuator.n,
+                        base.inertia(worst_j))
 
 
 @dataclass(frozen=True)
