@@ -135,6 +135,23 @@ def main() -> int:
             out.append(f"| {r['controller']} | {r['chain_us']:.1f} | {r['two_chains_us']:.1f} | "
                        f"{r['ratio_to_two_chains']:.2f} | {r['chain_us'] + cc['publishes_4_us']:.1f} | {obs} | {arr} |")
         out.append("")
+    ac = load("arm_cost.json")
+    if ac:
+        out += ["## What one cycle of an arm costs (`bench/arm_cost.py`)", "", header(ac), "",
+                "Coupled links (`plant.link_dynamics: urdf`): the plant's read + write (RK4 sub-steps, one "
+                "Pinocchio `aba` per stage, the per-joint terms in floats) against the same plant on numpy "
+                "arrays and against bare `aba` calls, and the controller chain (N joints on arrays, the "
+                f"observer on), in one process. numpy op on 7-element arrays: {ac['numpy_op_us']:.2f} us. "
+                "Goal for 7 joints at 1 kHz: the whole composed cycle under 50 % of a core.", "",
+                "| system | joints | rate [Hz] | sub-steps | plant [us] | plant on numpy [us] | ratio | "
+                "one aba [us] | chain [us] | plant + chain [us] | share of the period |",
+                "|---|---|---|---|---|---|---|---|---|---|---|"]
+        for r in ac["rows"]:
+            out.append(f"| {r['system']} | {r['joints']} | {r['rate_hz']:g} | {r['substeps']} | "
+                       f"{r['plant_read_write_us']:.0f} | {r['plant_numpy_us']:.0f} | {r['plant_ratio_to_numpy']:.2f} | "
+                       f"{r['aba_us']:.2f} | {r['chain_with_observer_us']:.0f} | {r['plant_and_chain_us']:.0f} | "
+                       f"{100 * r['share_of_period']:.0f} % |")
+        out.append("")
     lr = load("loop_latency_recorded.json")
     if lr:
         from loop_latency import table

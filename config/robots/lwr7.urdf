@@ -33,8 +33,10 @@
   coefficients closely, not exactly, as the paper reports.
 
   Limits: the Panda's joint ranges and speeds (Franka Emika, robot and interface
-  specifications).  effort is the system file's tau_m_max (the Table II motor of the
-  bench, 100 Nm), not the Panda's drives (87 / 12 Nm).
+  specifications), but joint4's upper one: -2.0 rad is the system file's elbow stop, the
+  end of its free motion (the Panda's is -0.0698).  effort is the system file's tau_m_max
+  (the Table II motor of the bench, 100 Nm), not the Panda's drives (87 / 12 Nm);
+  damping is its plant.D_l.
 -->
 <robot name="lwr7">
   <link name="base_link"/>
@@ -44,6 +46,7 @@
     <origin xyz="0 0 0.333" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
     <limit lower="-2.8973" upper="2.8973" effort="100.0" velocity="2.175"/>
+    <dynamics damping="0.01"/>
   </joint>
   <link name="link1">
     <inertial>
@@ -58,6 +61,7 @@
     <origin xyz="0 0 0" rpy="-1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
     <limit lower="-1.7628" upper="1.7628" effort="100.0" velocity="2.175"/>
+    <dynamics damping="0.01"/>
   </joint>
   <link name="link2">
     <inertial>
@@ -72,6 +76,7 @@
     <origin xyz="0 -0.316 0" rpy="1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
     <limit lower="-2.8973" upper="2.8973" effort="100.0" velocity="2.175"/>
+    <dynamics damping="0.01"/>
   </joint>
   <link name="link3">
     <inertial>
@@ -85,7 +90,8 @@
     <child link="link4"/>
     <origin xyz="0.0825 0 0" rpy="1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-3.0718" upper="-0.0698" effort="100.0" velocity="2.175"/>
+    <limit lower="-3.0718" upper="-2.0" effort="100.0" velocity="2.175"/>
+    <dynamics damping="0.01"/>
   </joint>
   <link name="link4">
     <inertial>
@@ -100,6 +106,7 @@
     <origin xyz="-0.0825 0.384 0" rpy="-1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
     <limit lower="-2.8973" upper="2.8973" effort="100.0" velocity="2.61"/>
+    <dynamics damping="0.01"/>
   </joint>
   <link name="link5">
     <inertial>
@@ -114,6 +121,7 @@
     <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
     <limit lower="-0.0175" upper="3.7525" effort="100.0" velocity="2.61"/>
+    <dynamics damping="0.01"/>
   </joint>
   <link name="link6">
     <inertial>
@@ -128,6 +136,7 @@
     <origin xyz="0.088 0 0" rpy="1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
     <limit lower="-2.8973" upper="2.8973" effort="100.0" velocity="2.61"/>
+    <dynamics damping="0.01"/>
   </joint>
   <link name="link7">
     <inertial>

@@ -17,7 +17,8 @@
   With these, at q = 0: M(q) = [[1.041667, 0.3125], [0.3125, 0.125]] kg m^2 (the joint-space
   inertia of test/control/core/test_rigid_body.py's hand-derived formulas), and the largest
   gravity torque, arm horizontal, is (2.0 * 0.25 + 1.5 * 0.5 + 1.5 * 0.25) * 9.81 = 15.94 Nm
-  on joint_a.  The limits are a half turn each way; effort is the actuator's tau_m_max.
+  on joint_a.  The limits are a half turn each way, but joint_b's upper one: 0.6 rad is its end
+  stop (plant.end_stop), the end of its free motion; effort is the actuator's tau_m_max.
 -->
 <robot name="planar2">
   <link name="base_link"/>
@@ -48,7 +49,7 @@
     <child link="link2"/>
     <origin xyz="0 0 -0.5" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-3.1416" upper="3.1416" effort="100.0" velocity="2.0944"/>
+    <limit lower="-3.1416" upper="0.6" effort="100.0" velocity="2.0944"/>
     <dynamics damping="0.01"/>
   </joint>
 

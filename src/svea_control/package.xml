@@ -23,6 +23,8 @@
   <exec_depend>python3-canopen-pip</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <!-- rigid-body link dynamics (core/rigid_body.py): ros-jazzy-pinocchio on the robot PC, pin on PyPI -->
+  <exec_depend>pinocchio</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>

@@ -89,18 +89,22 @@ def test_description_agrees_with_the_system_file(system_file):
         assert j.type == "revolute"
         # effort: the motor saturation of the system file
         assert j.limit.effort == pytest.approx(float(system.actuator.tau_m_max[i]))
-        # the end stop is the end of free motion on its side
+        # the end stop is the end of free motion on its side (a joint of an arm may have none)
         pos = stop["position"][i] if isinstance(stop.get("position"), list) else stop.get("position")
-        if stop.get("side", "upper") == "upper":
-            assert j.limit.upper == pytest.approx(pos)
-            assert j.limit.lower < pos
-        else:
-            assert j.limit.lower == pytest.approx(pos)
-            assert j.limit.upper > pos
+        k = stop["stiffness"][i] if isinstance(stop.get("stiffness"), list) else stop.get("stiffness", 0.0)
+        if k > 0.0:
+            if stop.get("side", "upper") == "upper":
+                assert j.limit.upper == pytest.approx(pos)
+                assert j.limit.lower < pos
+            else:
+                assert j.limit.lower == pytest.approx(pos)
+                assert j.limit.upper > pos
         assert 0.0 < j.limit.velocity < math.inf
-        # the link's inertia about the joint axis is the plant's M; the link damping its D_l
-        m = system.plant["M"]
-        assert axis_inertia(u, j) == pytest.approx(m[i] if isinstance(m, list) else m, rel=1e-9)
+        # decoupled joints: the link's inertia about the joint axis is the plant's M (coupled
+        # links take theirs from the description itself); the link damping is D_l
+        if system.plant.get("link_dynamics", "decoupled") == "decoupled":
+            m = system.plant["M"]
+            assert axis_inertia(u, j) == pytest.approx(m[i] if isinstance(m, list) else m, rel=1e-9)
         d_l = system.plant.get("D_l", 0.0)
         assert float(j.dynamics.damping) == pytest.approx(d_l[i] if isinstance(d_l, list) else d_l)
         # gravity model none: the joint axis is vertical in the root frame (horizontal motion)

@@ -167,3 +167,38 @@ def test_plant_files_are_checked():
         FJRPlant(s.actuator, PlantParams.from_system(s), NoGravity())
     flat = load_system(resolve_config("planar2_svea", "systems"))
     assert flat.gravity.model == "urdf" and plant_of(flat).links is not None
+
+
+def test_the_float_kernel_is_rk4_on_the_plants_array_right_hand_side():
+    """The joint's integrator (coupled_stepper, floats around aba) against classical RK4
+    written here on FJRPlant.derivative, with an end stop in contact, friction, the
+    Stribeck-free Coulomb term and a current loop's lag."""
+    s = planar2_system(D_l=0.05, motor_coulomb=3.0, motor_viscous=2.0, coulomb_velocity=0.05,
+                       end_stop={"position": [0.0, 0.25], "stiffness": [0.0, 3000.0], "damping": [0.0, 20.0],
+                                 "side": "upper"})
+    p = plant_of(s)
+    x = np.array([[0.3, 0.2], [0.5, 3.0], [0.35, 0.22], [0.0, 3.0]])
+    tau_m, tau_ext, h, m = np.array([6.0, -2.0]), np.array([0.5, 0.0]), 2.5e-4, 4
+    du, eh = np.array([3.0, -1.0]), np.array([0.9, 0.95])
+
+    def rk4(x, du):
+        for _ in range(m):
+            u1 = tau_m + du
+            du = du * eh
+            u2 = tau_m + du
+            du = du * eh
+            u3 = tau_m + du
+            k1 = p.derivative(x, u1, tau_ext)
+            k2 = p.derivative(x + 0.5 * h * k1, u2, tau_ext)
+            k3 = p.derivative(x + 0.5 * h * k2, u2, tau_ext)
+            k4 = p.derivative(x + h * k3, u3, tau_ext)
+            x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        return x
+    top = -math.inf
+    for _ in range(200):
+        want = rk4(x, du)
+        got = np.array(p.advance(x.T.tolist(), tau_m.tolist(), tau_ext.tolist(), h, m, du.tolist(), eh.tolist())).T
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+        x = got
+        top = max(top, float(x[0, 1]))
+    assert top > 0.25                                         # the stop was in contact

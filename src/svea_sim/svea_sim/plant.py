@@ -20,7 +20,8 @@ and an environment torque tau_env from a (unilateral or bilateral) spring-damper
 * ``urdf``: M(q), C(q, qdot) qdot and tau_g(q) of the robot description's links
   (:class:`~svea_control.core.rigid_body.RigidBodyModel`, Pinocchio's ``aba``); the motor
   side (4), the elasticity (5), the friction, the end stops and the saturation stay per
-  joint.  RK4 on the (4, N) state.
+  joint.  RK4 on the whole state (the coupling acts at every stage), in floats per joint
+  around one ``aba`` call per stage (:func:`coupled_stepper`).
 
 The array methods (:meth:`FJRPlant.derivative` and friends) evaluate the same
 right-hand side for the ideal-mode loop and the analysis; a test holds the two equal.
@@ -261,6 +262,102 @@ def joint_stepper(K_j: float, D_j: float, B: float, M: float, D_l: float, F_c: f
     return step
 
 
+CoupledStepFn = Callable[..., "JointStates"]
+"""``step(s, tau_m, tau_ext, h, m, du=None, e_half=None)`` on the states of all joints."""
+
+
+def coupled_stepper(links: RigidBodyModel, K_j: Sequence[float], D_j: Sequence[float], B: Sequence[float],
+                    D_l: Sequence[float], F_c: Sequence[float], D_m: Sequence[float], v_c: float,
+                    environment: Environment, F_s: Sequence[float] | None = None, v_s: float = 0.01) -> CoupledStepFn:
+    """RK4 on (3)-(5) with coupled links, in floats per joint around one forward-dynamics
+    call per stage (``aba``): the per-joint terms (5), tau_env, the link friction and the
+    motor side (4) cost a few float operations each, where numpy's per-operation overhead
+    on arrays of N elements would dominate.  The right-hand side is
+    :meth:`FJRPlant.derivative`'s, term for term and in the same order (a test holds the
+    two equal); tau_ext held, tau_m held or following a current loop's lag as in
+    :data:`StepFn`."""
+    n = links.n
+    r = range(n)
+    Kj, Dj, Dl, Dm, Fc = (list(map(float, a)) for a in (K_j, D_j, D_l, D_m, F_c))
+    Bi = [float(b) for b in B]
+    stribeck = F_s is not None
+    Fs = [float(x) for x in F_s] if F_s is not None else [0.0] * n
+    coulomb = [fc > 0.0 or stribeck for fc in Fc]
+    env = environment
+    stops = [(j, float(env.position[j]), float(env.stiffness[j]), float(env.damping[j]), float(env.side[j]))
+             for j in r if env.stiffness[j] > 0.0 or env.damping[j] > 0.0]
+    bilateral = env.bilateral
+    fd = links.forward_dynamics_raw()
+    asarray, tanh, exp = np.asarray, math.tanh, math.exp
+
+    def rhs(q: list[float], qd: list[float], th: list[float], thd: list[float], u: Sequence[float],
+            te: Sequence[float]) -> tuple[list[float], list[float]]:
+        tj = [k * (a - b) + d * (c - e) for k, d, a, b, c, e in zip(Kj, Dj, th, q, thd, qd)]
+        f = [t + x for t, x in zip(tj, te)]
+        for j, pos, k, dmp, side in stops:
+            if bilateral:
+                f[j] = f[j] + (-k * (q[j] - pos) - dmp * qd[j])
+            else:
+                pen = (q[j] - pos) * side
+                if pen > 0.0:
+                    fe = -k * pen
+                    if dmp > 0.0:
+                        fe = min(fe - dmp * (qd[j] * side), 0.0)
+                    f[j] = f[j] + fe * side
+        f = [x - dl * v for x, dl, v in zip(f, Dl, qd)]
+        qdd = fd(asarray(q), asarray(qd), asarray(f)).tolist()
+        thdd = []
+        for j in r:
+            w = thd[j]
+            tf = Dm[j] * w
+            if coulomb[j]:
+                if stribeck:
+                    rr = w / v_s
+                    tf = tf + (Fc[j] + (Fs[j] - Fc[j]) * exp(-(rr * rr))) * tanh(w / v_c)
+                else:
+                    tf = tf + Fc[j] * tanh(w / v_c)
+            thdd.append((u[j] - tj[j] - tf) / Bi[j])
+        return qdd, thdd
+
+    def step(s: "JointStates", tau_m: Sequence[float], tau_ext: Sequence[float], h: float, m: int,
+             du: Sequence[float] | None = None, e_half: Sequence[float] | None = None) -> "JointStates":
+        q, qd, th, thd = (list(c) for c in zip(*s))
+        hh, h6 = 0.5 * h, h / 6.0
+        u1 = u2 = u3 = list(tau_m)
+        d = list(du) if du is not None else None
+        eh = list(e_half) if e_half is not None else None
+        for _ in range(m):
+            if d is not None and eh is not None:   # the lag at the step's start, middle and end
+                u1 = [a + b for a, b in zip(tau_m, d)]
+                d = [a * b for a, b in zip(d, eh)]
+                u2 = [a + b for a, b in zip(tau_m, d)]
+                d = [a * b for a, b in zip(d, eh)]
+                u3 = [a + b for a, b in zip(tau_m, d)]
+            a1, b1 = rhs(q, qd, th, thd, u1, tau_ext)
+            q2 = [x + hh * v for x, v in zip(q, qd)]
+            v2 = [v + hh * a for v, a in zip(qd, a1)]
+            t2 = [x + hh * v for x, v in zip(th, thd)]
+            w2 = [v + hh * a for v, a in zip(thd, b1)]
+            a2, b2 = rhs(q2, v2, t2, w2, u2, tau_ext)
+            q3 = [x + hh * v for x, v in zip(q, v2)]
+            v3 = [v + hh * a for v, a in zip(qd, a2)]
+            t3 = [x + hh * v for x, v in zip(th, w2)]
+            w3 = [v + hh * a for v, a in zip(thd, b2)]
+            a3, b3 = rhs(q3, v3, t3, w3, u2, tau_ext)
+            q4 = [x + h * v for x, v in zip(q, v3)]
+            v4 = [v + h * a for v, a in zip(qd, a3)]
+            t4 = [x + h * v for x, v in zip(th, w3)]
+            w4 = [v + h * a for v, a in zip(thd, b3)]
+            a4, b4 = rhs(q4, v4, t4, w4, u3, tau_ext)
+            q = [x + h6 * (v + 2.0 * p + 2.0 * o + z) for x, v, p, o, z in zip(q, qd, v2, v3, v4)]
+            th = [x + h6 * (v + 2.0 * p + 2.0 * o + z) for x, v, p, o, z in zip(th, thd, w2, w3, w4)]
+            qd = [x + h6 * (a + 2.0 * b + 2.0 * c + e) for x, a, b, c, e in zip(qd, a1, a2, a3, a4)]
+            thd = [x + h6 * (a + 2.0 * b + 2.0 * c + e) for x, a, b, c, e in zip(thd, b1, b2, b3, b4)]
+        return list(zip(q, qd, th, thd))
+
+    return step
+
+
 class FJRPlant:
     """Right-hand side of (3)-(5) and its integrator; state x has shape (4, N)."""
 
@@ -287,6 +384,9 @@ class FJRPlant:
         self._coulomb_on = bool(np.any(params.F_c > 0.0)) or F_s is not None
         if self.links is not None:
             self.steppers: tuple[StepFn, ...] = ()
+            a = actuator
+            self._coupled = coupled_stepper(self.links, a.K_j, a.D_j, a.B, params.D_l, params.F_c, params.D_m,
+                                            params.v_c, params.environment, F_s, self._v_s)
             return
         if isinstance(self.gravity, NoGravity):
             mgl = np.zeros(self.n)
@@ -392,44 +492,19 @@ class FJRPlant:
         ``(q, qdot, theta, thetadot)`` per joint), tau_ext held (zero-order hold) and tau_m
         held, or following a current loop's lag when ``du`` and ``e_half`` are given (see
         :data:`StepFn`).  Decoupled joints: one float kernel per joint
-        (:func:`joint_stepper`); coupled links: RK4 on the (4, N) state (:meth:`derivative`)."""
+        (:func:`joint_stepper`); coupled links: one float kernel for all joints around the links'
+        forward dynamics (:func:`coupled_stepper`)."""
         if self.links is None:
             if du is None:
                 return [st(*c, u, e, h, m) for st, c, u, e in zip(self.steppers, s, tau_m, tau_ext)]
             return [st(*c, u, e, h, m, d, eh) for st, c, u, e, d, eh in zip(self.steppers, s, tau_m, tau_ext, du, e_half)]
-        x = self._rk4_coupled(np.array(s, dtype=float).T, np.asarray(tau_m, dtype=float),
-                              np.asarray(tau_ext, dtype=float), h, m,
-                              None if du is None else np.asarray(du, dtype=float),
-                              None if e_half is None else np.asarray(e_half, dtype=float))
-        return [tuple(c) for c in x.T.tolist()]
-
-    def _rk4_coupled(self, x: np.ndarray, tau_m: np.ndarray, tau_ext: np.ndarray, h: float, m: int,
-                     du: np.ndarray | None, e_half: np.ndarray | None) -> np.ndarray:
-        """RK4 on the whole (4, N) state: the links' coupling acts at every stage."""
-        hh, h6 = 0.5 * h, h / 6.0
-        u1 = u2 = u3 = tau_m
-        f = self.derivative
-        for _ in range(m):
-            if du is not None and e_half is not None:   # the lag at the step's start, middle and end
-                u1 = tau_m + du
-                du = du * e_half
-                u2 = tau_m + du
-                du = du * e_half
-                u3 = tau_m + du
-            k1 = f(x, u1, tau_ext)
-            k2 = f(x + hh * k1, u2, tau_ext)
-            k3 = f(x + hh * k2, u2, tau_ext)
-            k4 = f(x + h * k3, u3, tau_ext)
-            x = x + h6 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        return x
+        return self._coupled(s, tau_m, tau_ext, h, m, du, e_half)
 
     def step(self, x: np.ndarray, tau_m: np.ndarray, tau_ext: np.ndarray, h: float, m: int = 1) -> np.ndarray:
         """``m`` classical Runge-Kutta steps of ``h`` with tau_m and tau_ext held (zero-order
         hold) (:meth:`advance`); a new (4, N) array."""
-        if self.links is not None:
-            return self._rk4_coupled(np.asarray(x, dtype=float), np.asarray(tau_m, dtype=float),
-                                     np.asarray(tau_ext, dtype=float), h, m, None, None)
-        return np.array(self.advance(x.T.tolist(), tau_m.tolist(), tau_ext.tolist(), h, m)).T
+        return np.array(self.advance(np.asarray(x, dtype=float).T.tolist(), np.asarray(tau_m, dtype=float).tolist(),
+                                     np.asarray(tau_ext, dtype=float).tolist(), h, m)).T
 
     def rk4(self, x: np.ndarray, tau_m: np.ndarray, tau_ext: np.ndarray, h: float) -> np.ndarray:
         """One classical Runge-Kutta step (:meth:`step` with m = 1)."""

@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -115,6 +115,15 @@ class RigidBodyModel:
     def forward_dynamics(self, q: Any, qdot: Any, tau: Any) -> np.ndarray:
         """qddot = M(q)^-1 (tau - C(q, qdot) qdot - tau_g(q)) of (3) (``aba``)."""
         return self._out(self._pin.aba(self.model, self.data, self._in(q), self._in(qdot), self._in(tau)))
+
+    def forward_dynamics_raw(self) -> Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+        """:meth:`forward_dynamics` for float64 vectors in svea's order, with the least
+        overhead (an integrator's inner loop): the result may be Pinocchio's own buffer,
+        valid until the next call on this model."""
+        if not self._identity:
+            return self.forward_dynamics
+        aba, model, data = self._pin.aba, self.model, self.data
+        return lambda q, qdot, tau: aba(model, data, q, qdot, tau)
 
     def dtau_g_dq(self, q: Any) -> np.ndarray:
         """The Jacobian d tau_g / dq (analytic, Pinocchio's derivatives)."""
