@@ -201,3 +201,30 @@ def test_only_the_command_can_double_as_the_sync() -> None:
         profile_from_dict(other)
     assert profile_from_dict(fd_profile(frames={"cmd": {"sync": True}})).command_is_sync
     assert not profile_from_dict(fd_profile()).command_is_sync
+
+
+def test_n_joints_share_a_broadcast_sync_and_send_the_rest_each() -> None:
+    """Hand-counted from the one-joint figures above: dlr_bench's field-less sync (55 bits)
+    goes once, the 105-bit command, the three 135-bit states and the heartbeat per joint;
+    dlr_bench_fd's command is each joint's sync, so each joint sends its whole cycle."""
+    classic = load_profile(config_dir() / "can" / "dlr_bench.yaml")
+    b2 = bus_load(classic, joints=2)
+    assert b2.cycle_bits == 55 + 2 * (105 + 3 * 135) and b2.state_bits == 55 + 2 * 3 * 135
+    assert b2.periodic_load == pytest.approx(2 * 65 * 10 / 1e6)
+    assert "with 2 joints cannot run at 1000 Hz" in b2.check(1000.0, 0.6)   # 108 % of the bus
+    fd = load_profile(config_dir() / "can" / "dlr_bench_fd.yaml")
+    one, seven = bus_load(fd), bus_load(fd, joints=7)
+    assert seven.cycle_bits == 7 * one.cycle_bits and seven.state_bits == 7 * one.state_bits
+    assert seven.cycle_s == pytest.approx(7 * one.cycle_s)
+    # 7 joints of the bench's FD profile take 1012 us a cycle: not at 1 kHz, 3 joints do
+    assert "cannot run at 1000 Hz" in seven.check(1000.0, 0.6)
+    assert bus_load(fd, joints=3).check(1000.0, 0.6) == ""
+    with pytest.raises(ValueError, match="joints"):
+        bus_load(fd, joints=0)
+
+
+def test_the_command_line_counts_joints(capsys) -> None:
+    assert main(["dlr_bench_fd", "--rate", "1000", "--joints", "3"]) == 0
+    assert "dlr_bench_fd, 3 joints: 1377 bits per cycle" in capsys.readouterr().out
+    assert main(["dlr_bench_fd", "--rate", "1000", "--joints", "7"]) == 1
+    assert "with 7 joints cannot run at 1000 Hz" in capsys.readouterr().out

@@ -28,6 +28,12 @@ Dynamic stuffing runs from SOF to the end of the payload only; at worst it inser
 the A bits before the switch (counted at the arbitration rate: an upper bound, as the one
 after BRS is sent at the data rate).  A frame without the bit-rate switch sends every bit
 at the arbitration rate.
+
+``joints``: N joints of the profile's kind on one bus, each at its own node ID.  A sync
+without fields is a broadcast and goes once; every other cyclic frame, and the periodic
+ones (heartbeats), once per joint.  The state is complete once every joint's state
+frames are on the wire.  A command that doubles as the sync goes once per joint, so each
+joint's sync precedes the states (the whole cycle is the state window).
 """
 
 from __future__ import annotations
@@ -86,6 +92,7 @@ class BusLoad:
     Bits are counted at both rates together; the times weigh each phase by its rate."""
 
     profile: str
+    joints: int
     bitrate: int
     data_bitrate: int        # the bitrate of a classic bus
     fd: bool                 # any frame is CAN FD
@@ -121,28 +128,35 @@ class BusLoad:
         window = rx_budget / rate_hz
         if u <= 1.0 and self.state_time_s() <= window:
             return ""
-        return (f"profile {self.profile} cannot run at {rate_hz:g} Hz on a {self.bus_name()}: "
+        what = f"profile {self.profile}" + (f" with {self.joints} joints" if self.joints > 1 else "")
+        return (f"{what} cannot run at {rate_hz:g} Hz on a {self.bus_name()}: "
                 f"one cycle is {self.cycle_bits} bits (worst-case stuffing), {100 * u:.0f} % of the bus, and "
                 f"the state needs {1e6 * self.state_time_s():.0f} us on the wire against a receive window of "
                 f"{1e6 * window:.0f} us (rx_budget {rx_budget:g}); at most {self.max_rate_hz(rx_budget):.0f} Hz")
 
 
-def bus_load(profile: CanProfile) -> BusLoad:
-    """The per-cycle traffic of ``profile`` (see the module docstring)."""
+def bus_load(profile: CanProfile, joints: int = 1) -> BusLoad:
+    """The per-cycle traffic of ``profile``, for ``joints`` joints of its kind on one bus
+    (see the module docstring)."""
+    if isinstance(joints, bool) or not isinstance(joints, int) or joints < 1:
+        raise ValueError(f"joints: expected a positive integer, got {joints!r}")
     rate, drate = profile.bitrate, profile.data_bitrate
-    host = [f for f in profile.sent_by("host") if f.trigger == "cycle"]
+    s = profile.sync_frame
+    shared = [s] if s is not None and not s.fields else []           # a broadcast sync goes once
+    host = [f for f in profile.sent_by("host") if f.trigger == "cycle" and f not in shared]
     state = list(profile.cyclic_device_frames)
-    sync = [profile.sync_frame] if profile.sync_frame is not None else []
-    cycle, window = host + state, sync + state
+    own_sync = [s] if s is not None and s.fields else []               # the command doubling as the sync
+    cycle = shared + (host + state) * joints
+    window = shared + (own_sync + state) * joints
 
     def bits(frames: list[FrameSpec], stuffing: bool = True) -> int:
         return sum(sum(frame_phase_bits(f, stuffing)) for f in frames)
 
     def seconds(frames: list[FrameSpec]) -> float:
         return sum(frame_time_s(f, rate, drate) for f in frames)
-    periodic = sum(frame_time_s(f, rate, drate) * 1000.0 / f.period_ms
-                   for f in profile.frames if f.trigger == "periodic" and f.period_ms > 0)
-    return BusLoad(profile.name, rate, drate, profile.fd, bits(cycle), bits(window),
+    periodic = joints * sum(frame_time_s(f, rate, drate) * 1000.0 / f.period_ms
+                            for f in profile.frames if f.trigger == "periodic" and f.period_ms > 0)
+    return BusLoad(profile.name, joints, rate, drate, profile.fd, bits(cycle), bits(window),
                    bits(cycle, False), seconds(cycle), seconds(window), periodic)
 
 
@@ -154,20 +168,25 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "Per-cycle CAN traffic of a profile (worst-case bit stuffing) and the highest rate it allows.",
                 examples=("python -m svea_control.hal.bus_load dlr_bench --rate 3000",
                           "python -m svea_control.hal.bus_load dlr_bench_fd --rate 3000",
+                          "python -m svea_control.hal.bus_load dlr_bench_fd --rate 1000 --joints 7",
                           "python -m svea_control.hal.bus_load config/can/cia402_cst.yaml --rate 1000 --rx-budget 0.5"),
                 exit_codes="0 the profile fits the rate; 1 it does not; 2 bad input (unreadable profile, bad option)")
     ap.add_argument("profile", help="profile file, or a name under config/can (e.g. dlr_bench)")
     ap.add_argument("--rate", type=float, default=1000.0, help="cycle rate [Hz]")
     ap.add_argument("--rx-budget", type=float, default=0.6, help="fraction of the period for the state to arrive")
+    ap.add_argument("--joints", type=int, default=1, help="joints of the profile's kind on the bus, one node ID each")
     a = parse_args(ap, argv)
     if not (a.rate > 0 and 0 < a.rx_budget <= 1):
         ap.error("--rate must be > 0 and --rx-budget in (0, 1]")
+    if a.joints < 1:
+        ap.error("--joints must be >= 1")
     try:
-        b = bus_load(load_profile(resolve_config(a.profile, "can")))
+        b = bus_load(load_profile(resolve_config(a.profile, "can")), a.joints)
     except (ConfigError, ProfileError, OSError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    print(f"{b.profile}: {b.cycle_bits} bits per cycle ({b.cycle_bits_nominal} without stuffing), "
+    who = f"{b.profile}" + (f", {b.joints} joints" if b.joints > 1 else "")
+    print(f"{who}: {b.cycle_bits} bits per cycle ({b.cycle_bits_nominal} without stuffing), "
           f"{1e6 * b.cycle_s:.1f} us on the wire, state {1e6 * b.state_time_s():.1f} us; at {a.rate:g} Hz "
           f"{100 * b.utilization(a.rate):.0f} % of the {b.bus_name()}; at most {b.max_rate_hz(a.rx_budget):.0f} Hz "
           f"(rx_budget {a.rx_budget:g})")
