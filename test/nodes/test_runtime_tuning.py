@@ -38,6 +38,18 @@ def holds(K_d: float, sigma: float) -> bool:
     return condition(K_d, sigma).satisfied
 
 
+def start_both(procs, ros, args: list[str]):
+    """The torque and impedance nodes started with ``args``, each up (its first diagnostics
+    come 1 s after it started); their parameter clients."""
+    torque = procs.start("torque_controller", TORQUE_MODULE, args)
+    imp = procs.start("impedance_controller", IMPEDANCE_MODULE, args)
+    tc, ic = ros.param_client(TORQUE), ros.param_client(IMPEDANCE)
+    ros.wait_diag(TORQUE, lambda d: True, timeout=20.0)
+    ros.wait_diag(IMPEDANCE, lambda d: True, timeout=20.0)
+    assert torque.alive() and imp.alive(), procs.describe()
+    return tc, ic
+
+
 @pytest.fixture
 def controllers(procs, ros):
     """The torque and impedance nodes as processes, their parameter clients ready,
@@ -343,14 +355,7 @@ def controllers_bench(procs, ros, tmp_path):
     c["torque"]["sigma"] = 15.0
     cf = tmp_path / "sigma15.yaml"
     cf.write_text(yaml.safe_dump(c))
-    args = ["-p", f"system_file:={f}", "-p", f"controller_file:={cf}"]
-    torque = procs.start("torque_controller", TORQUE_MODULE, args)
-    imp = procs.start("impedance_controller", IMPEDANCE_MODULE, args)
-    tc, ic = ros.param_client(TORQUE), ros.param_client(IMPEDANCE)
-    ros.wait_diag(TORQUE, lambda d: True, timeout=20.0)
-    ros.wait_diag(IMPEDANCE, lambda d: True, timeout=20.0)
-    assert torque.alive() and imp.alive(), procs.describe()
-    return tc, ic
+    return start_both(procs, ros, ["-p", f"system_file:={f}", "-p", f"controller_file:={cf}"])
 
 
 def test_sampled_guard_takes_the_bench_effects_of_the_system_file(ros, controllers_bench):
@@ -380,14 +385,7 @@ def test_sampled_guard_takes_the_bench_effects_of_the_system_file(ros, controlle
 def arm_controllers(procs, ros):
     """Both nodes on the coupled two-link arm (planar2_svea: link_inertia per joint, the
     smallest M_jj(q) of its description, 0.29 and 0.125 kg m^2), at the shipped 3 kHz."""
-    args = ["-p", "system_file:=planar2_svea"]
-    torque = procs.start("torque_controller", TORQUE_MODULE, args)
-    imp = procs.start("impedance_controller", IMPEDANCE_MODULE, args)
-    tc, ic = ros.param_client(TORQUE), ros.param_client(IMPEDANCE)
-    ros.wait_diag(TORQUE, lambda d: True, timeout=20.0)
-    ros.wait_diag(IMPEDANCE, lambda d: True, timeout=20.0)
-    assert torque.alive() and imp.alive(), procs.describe()
-    return tc, ic
+    return start_both(procs, ros, ["-p", "system_file:=planar2_svea"])
 
 
 def test_on_an_arm_each_joints_change_is_judged_on_its_own_link(ros, arm_controllers):

@@ -319,6 +319,10 @@ def coupled_stepper(links: RigidBodyModel, K_j: Sequence[float], D_j: Sequence[f
             thdd.append((u[j] - tj[j] - tf) / Bi[j])
         return qdd, thdd
 
+    def axpy(x: list[float], c: float, v: list[float]) -> list[float]:
+        """x + c v, element by element (an RK4 stage's state)."""
+        return [a + c * b for a, b in zip(x, v)]
+
     def step(s: "JointStates", tau_m: Sequence[float], tau_ext: Sequence[float], h: float, m: int,
              du: Sequence[float] | None = None, e_half: Sequence[float] | None = None) -> "JointStates":
         q, qd, th, thd = (list(c) for c in zip(*s))
@@ -334,21 +338,12 @@ def coupled_stepper(links: RigidBodyModel, K_j: Sequence[float], D_j: Sequence[f
                 d = [a * b for a, b in zip(d, eh)]
                 u3 = [a + b for a, b in zip(tau_m, d)]
             a1, b1 = rhs(q, qd, th, thd, u1, tau_ext)
-            q2 = [x + hh * v for x, v in zip(q, qd)]
-            v2 = [v + hh * a for v, a in zip(qd, a1)]
-            t2 = [x + hh * v for x, v in zip(th, thd)]
-            w2 = [v + hh * a for v, a in zip(thd, b1)]
-            a2, b2 = rhs(q2, v2, t2, w2, u2, tau_ext)
-            q3 = [x + hh * v for x, v in zip(q, v2)]
-            v3 = [v + hh * a for v, a in zip(qd, a2)]
-            t3 = [x + hh * v for x, v in zip(th, w2)]
-            w3 = [v + hh * a for v, a in zip(thd, b2)]
-            a3, b3 = rhs(q3, v3, t3, w3, u2, tau_ext)
-            q4 = [x + h * v for x, v in zip(q, v3)]
-            v4 = [v + h * a for v, a in zip(qd, a3)]
-            t4 = [x + h * v for x, v in zip(th, w3)]
-            w4 = [v + h * a for v, a in zip(thd, b3)]
-            a4, b4 = rhs(q4, v4, t4, w4, u3, tau_ext)
+            v2, w2 = axpy(qd, hh, a1), axpy(thd, hh, b1)
+            a2, b2 = rhs(axpy(q, hh, qd), v2, axpy(th, hh, thd), w2, u2, tau_ext)
+            v3, w3 = axpy(qd, hh, a2), axpy(thd, hh, b2)
+            a3, b3 = rhs(axpy(q, hh, v2), v3, axpy(th, hh, w2), w3, u2, tau_ext)
+            v4, w4 = axpy(qd, h, a3), axpy(thd, h, b3)
+            a4, b4 = rhs(axpy(q, h, v3), v4, axpy(th, h, w3), w4, u3, tau_ext)
             q = [x + h6 * (v + 2.0 * p + 2.0 * o + z) for x, v, p, o, z in zip(q, qd, v2, v3, v4)]
             th = [x + h6 * (v + 2.0 * p + 2.0 * o + z) for x, v, p, o, z in zip(th, thd, w2, w3, w4)]
             qd = [x + h6 * (a + 2.0 * b + 2.0 * c + e) for x, a, b, c, e in zip(qd, a1, a2, a3, a4)]
