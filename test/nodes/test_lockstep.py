@@ -182,13 +182,15 @@ tau_ext:
 """
 
 
-def test_lockstep_composed_arm_reproduces_the_offline_simulator(domain, tmp_path, raw_coverage):
+@pytest.mark.parametrize("deployment", ["composed", "separate"])
+def test_lockstep_arm_reproduces_the_offline_simulator(domain, tmp_path, raw_coverage, deployment):
     """The coupled two-link arm (M(q) from its URDF, gravity compensated): lift against
-    gravity, a push on joint_a, joint_b into its stop; the ROS graph gives the offline
-    simulator's trajectory on both joints, named as the description names them."""
+    gravity, a push on joint_a, joint_b into its stop; the ROS graph, in one process or in
+    three, gives the offline simulator's trajectory on both joints, named as the
+    description names them."""
     scenario = tmp_path / "arm.yaml"
     scenario.write_text(ARM_SCENARIO)
-    summary, sim, rec, out = run_both(tmp_path, scenario, "planar2_svea", "sim_svea_tc_df", None, "composed")
+    summary, sim, rec, out = run_both(tmp_path, scenario, "planar2_svea", "sim_svea_tc_df", None, deployment)
     logs = "\n".join(f"--- {p.name}\n{p.read_text()[-2000:]}" for p in sorted(out.glob("*.log")))
     assert summary["completed"] and summary["clean_shutdown"], logs
     assert summary["recorded_cycles"] == raw_coverage["cycles"] == 3600
@@ -209,8 +211,12 @@ def test_lockstep_composed_arm_reproduces_the_offline_simulator(domain, tmp_path
     from svea_sim.analysis.report import analyze
     from svea_sim.analysis.run import load_run
     from svea_sim.metrics import collision_verdict
-    res = analyze(load_run(out / "run"))
+    run = load_run(out / "run")
+    res = analyze(run)
     assert set(res["joints"]) == {"joint_a", "joint_b"}
+    from svea_sim.analysis.report import plots
+    files = plots(run, res, tmp_path / "analysis")
+    assert {p.name for p in files} >= {"scenario_joint_a.png", "scenario_joint_b.png"}
     for j, nm in enumerate(("joint_a", "joint_b")):
         v = collision_verdict(sim, 0.6, j)
         got = res["joints"][nm]["collision"]

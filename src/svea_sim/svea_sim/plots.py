@@ -67,7 +67,8 @@ def plot_responses(results: Sequence[tuple[str, np.ndarray, np.ndarray]], path: 
 
 def _motor_limit(ax: "plt.Axes", r: SimResult, joint: int) -> None:
     """The motor's torque limit +-tau_m_max, dotted (none drawn for an unlimited motor)."""
-    lim = r.meta.get("tau_m_max", [np.inf])[joint]
+    lims = r.meta.get("tau_m_max")
+    lim = lims[joint] if lims is not None and joint < len(lims) else np.inf
     if np.isfinite(lim):
         ax.axhline(lim, color="k", lw=0.5, ls=":")
         ax.axhline(-lim, color="k", lw=0.5, ls=":")

@@ -190,4 +190,5 @@ def to_sim_result(run: RunData) -> SimResult:
     return SimResult(t=run.t.copy(), q=q, qdot=qdot, qddot=qddot, qddot_c=np.full_like(q, np.nan),
                      theta=fill(run.theta), tau_j=fill(run.tau_j), tau_d=fill(run.tau_d), tau_m=tau_m,
                      q_d=fill(run.q_d), tau_ext=run.tau_ext.copy(), saturated=sat,
-                     meta={"mode": "recorded", "dt": run.dt, "source": str(run.path)})
+                     meta={"mode": "recorded", "dt": run.dt, "source": str(run.path),
+                           "tau_m_max": run.system.actuator.tau_m_max.tolist()})

@@ -203,15 +203,16 @@ def markdown(res: dict[str, Any]) -> str:
 
 
 def plots(run: RunData, res: dict[str, Any], out: Path, title: str | None = None) -> list[Path]:
-    """Fig. 12/13-style scenario plot and the energy balance plot."""
+    """Fig. 12/13-style scenario plot (one per joint) and the energy balance plot."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..plots import plot_scenario
+    from ..plots import plot_joints
     out.mkdir(parents=True, exist_ok=True)
     sim = to_sim_result(run)
-    files = [plot_scenario(sim, out / "scenario.png", title or f"recorded run {run.path.name}")]
+    # one joint: scenario.png; N joints: scenario_<joint>.png each
+    files = plot_joints(sim, out / "scenario.png", title or f"recorded run {run.path.name}", run.system.joint_names)
     fig, ax = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
     ax[0].plot(run.t, run.q[:, 0], label="q (recorded)")
     if "_ideal_q" in res:
