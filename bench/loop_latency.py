@@ -27,6 +27,8 @@ Deployments (svea-bringup ``--deployment``):
   ``composed_hardware_cia402`` the virtual CiA 402 drive (``cia402_cst``: SYNC, one RPDO,
   four TPDOs on classic CAN, brought up over SDO first), at 1 kHz only (at 3 kHz its
   frames would take 183 % of the 1 Mbit/s bus);
+* ``composed_lwr7`` -- ``composed`` on the 7-joint arm (``lwr7``: coupled links through
+  Pinocchio, 7 JointState entries a message), its main scenario, at 1 kHz only;
 * ``split`` -- the plant and the torque loop in one cycle, the impedance node in its own
   process (tau_d by topic);
 * ``separate`` -- plant, torque and impedance nodes in three processes over DDS.
@@ -71,6 +73,7 @@ DEPLOYMENTS = {"composed": dict(deployment="composed"),
                                             can_profile="dlr_bench_fd"),
                "composed_hardware_cia402": dict(deployment="composed", hardware=True, joint_process=True,
                                                 can_profile="cia402_cst", rates=(1000.0,)),
+               "composed_lwr7": dict(deployment="composed", system="lwr7", scenario="lwr7_main", rates=(1000.0,)),
                "split": dict(deployment="split"),
                "separate": dict(deployment="separate")}
 NETNS = "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && exec \"$@\""

@@ -170,6 +170,23 @@ def main() -> int:
                            f"<= 0.2 %), {r.get('stalls_over_5ms')} stalls over 5 ms (goal 0), the control process "
                            f"{cpu:.0f} % of a core (goal < 50 %): {'met' if ok else 'not met'}.")
         out.append("")
+    la = load("loop_latency_arm.json")
+    if la:
+        from loop_latency import table
+        out += ["## The 7-joint arm composed at 1 kHz (`bench/loop_latency.py`)", "", header(la), "",
+                "`composed_lwr7` (the coupled arm of `config/systems/lwr7.yaml`, its main scenario) against the "
+                "single joint composed and the floors of the same run (columns as above).", "",
+                table(la["runs"], la["floor"]), ""]
+        fl = {f["name"]: f for f in la["floor"] if f["rate_hz"] == 1000.0}
+        for r in la["runs"]:
+            f = fl.get("pacing")
+            if r["deployment"] == "composed_lwr7" and f and f["late_fraction"]:
+                cpu = max(v for v in r["cpu_percent"].values() if v is not None)
+                ok = r["late_fraction"] <= 1.5 * f["late_fraction"] and cpu < 50
+                out.append(f"* composed_lwr7: late {100 * r['late_fraction']:.2f} % = "
+                           f"{r['late_fraction'] / f['late_fraction']:.1f} x the pacing floor (goal <= 1.5 x), the "
+                           f"control process {cpu:.0f} % of a core (goal < 50 %): {'met' if ok else 'not met'}.")
+        out.append("")
     lf = load("loop_latency_fd.json")
     if lf:
         from loop_latency import table
