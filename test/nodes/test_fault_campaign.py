@@ -97,6 +97,11 @@ def test_a_dead_or_frozen_controller_ends_in_latched_safe_torque_off(procs, ros,
     assert bound - (MAX_COMMAND_AGE + 2) <= ros.diag_of(PLANT)["missed_ticks"], bound
     assert_bounded(st)
     if fault == "SIGSTOP":   # ~/enable clears the latch: the loop holds against the push again
+        # once the thawed controller answers the current state again: until it has worked off
+        # what queued while it was stopped its commands are too old, and a watchdog trip
+        # after the enable would latch safe torque off once more (seen under a busy core)
+        wait_for(lambda: max(cycle(m) for _, m in ros.snapshot(st.cmds)) >= st.last_cycle(st.motor) - 2, 10.0,
+                 0.05, "the controllers to answer the current state again")
         res = call_enable(ros, PLANT)
         assert res.success, res.message
         k_en = st.last_cycle(st.motor)
