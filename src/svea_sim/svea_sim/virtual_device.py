@@ -15,6 +15,7 @@ from svea_control.hal.profile import CanProfile
 from .bench_model import BenchParams
 from .cia402_drive import Cia402VirtualJoint
 from .plant import PlantParams
+from .virtual_arm import VirtualArm
 from .virtual_joint import VirtualJoint
 
 
@@ -47,22 +48,33 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--profile", default="dlr_bench", help="CAN profile (path or name under config/can)")
     p.add_argument("--system", default="table2_svea", help="system YAML (path or name under config/systems)")
     p.add_argument("--rate", type=positive, default=500.0, help="the host's cycle rate [Hz]")
-    p.add_argument("--q0", type=finite, default=0.0, help="initial link position [rad]")
+    p.add_argument("--q0", type=finite, default=0.0, help="initial link position [rad] (an arm: of every joint)")
+    p.add_argument("--node-ids", default="", help="an arm: each joint's node ID, comma-separated (default: the "
+                                                  "profile's node_id, then the IDs after it)")
     a = parse_args(p, argv)
     try:
         system = load_system(resolve_config(a.system, "systems"))
         profile = load_profile(resolve_config(a.profile, "can"))
-        plant = PlantParams.from_dict(system.plant, 1)
-        bench = BenchParams.from_dict(system.bench, 1, plant.F_c)
+        ids = [int(x) for x in a.node_ids.split(",") if x.strip()] or [profile.node_id + i for i in range(system.n)]
+        if len(ids) != system.n:
+            raise ValueError(f"--node-ids: {len(ids)} IDs for the {system.n} joints of {a.system}")
         bus = open_bus(a.interface, a.channel, profile)
-        joint = make_virtual_joint(bus, profile, system.actuator, plant, a.rate, q0=a.q0, bench=bench)
+        if system.n == 1:
+            plant = PlantParams.from_dict(system.plant, 1)
+            bench = BenchParams.from_dict(system.bench, 1, plant.F_c)
+            joint = make_virtual_joint(bus, profile.for_node(ids[0]), system.actuator, plant, a.rate, q0=a.q0,
+                                       bench=bench)
+        else:
+            joint = VirtualArm(bus, [profile.for_node(i) for i in ids], system.joint_names, system.actuator,
+                               PlantParams.from_system(system), a.rate, q0=[a.q0] * system.n)
     except (ConfigError, OSError, can.CanError, ValueError) as exc:
         p.exit(2, f"virtual_joint: error: {exc}\n")
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     joint.start()
-    print(f"virtual joint: {profile.name} on {a.interface}:{a.channel} at {a.rate:g} Hz", flush=True)
+    joints = "" if system.n == 1 else f" ({system.n} joints at nodes {', '.join(map(str, ids))})"
+    print(f"virtual joint: {profile.name}{joints} on {a.interface}:{a.channel} at {a.rate:g} Hz", flush=True)
     while not stop.wait(0.1):
         pass
     joint.stop()

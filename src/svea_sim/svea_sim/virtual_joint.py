@@ -64,21 +64,26 @@ class VirtualJoint:
             raise ConfigError("bench", "the virtual CAN joint models the bench's Stribeck friction only, not its "
                                        "sensor or motor-side effects: run those with the plant node (without "
                                        "--hardware)")
-        self.bus, self.profile, self.clock = bus, profile, clock
         self.plant = FJRPlant(actuator, plant, bench=bench)
         self.T = 1.0 / rate_hz
         self.substeps = substeps or self.plant.substeps_for(self.T)
         self.x = self.plant.rest_state(np.array([q0]))
+        self.enc_res = encoder_resolution
+        self.tau_ext = 0.0
+        self.tau_ext_at: Callable[[int], float] | None = None   # external torque at sync k (0-based)
+        self._init_device(bus, profile, faults, clock, lockstep)
+
+    def _init_device(self, bus: can.BusABC, profile: CanProfile, faults: FaultInjection | None,
+                     clock: Callable[[], float], lockstep: bool) -> None:
+        """The device side's own state: host fields, device fields, the handshake, faults."""
+        self.bus, self.profile, self.clock = bus, profile, clock
         self.faults = faults or FaultInjection()
         self._rng = random.Random(self.faults.seed)
-        self.enc_res = encoder_resolution
         self._by_id = profile.by_id()
         self._host: dict[str, dict[str, float]] = {f.name: {} for f in profile.sent_by("host")}
         self._dev_raw: dict[tuple[str, str], int] = {}
         self.tau_m_cmd = 0.0
         self.tau_m_applied = 0.0
-        self.tau_ext = 0.0
-        self.tau_ext_at: Callable[[int], float] | None = None   # external torque at sync k (0-based)
         self.counter = 0
         self.enabled = False
         self.syncs = 0
@@ -239,18 +244,22 @@ class VirtualJoint:
             if command_starts:
                 self._on_sync()
             if fr.fields:
-                self._host[fr.name].update(vals)
-                if "tau_m" in vals:
-                    self.tau_m_cmd = vals["tau_m"]
-                if "counter" in vals:
-                    self.counter = int(vals["counter"])
-                self._on_host_fields()
+                self.take_host(fr, vals)
                 if "tau_m" in vals:
                     # the period this command applies over is integrated now, so that the
                     # next sync is answered at once (where the command is the sync, too)
                     self._advance_period()
             if fr is sync and not command_starts:
                 self._on_sync()
+
+    def take_host(self, fr: FrameSpec, vals: dict[str, float]) -> None:
+        """The host's field values of one frame: the command, the counter, the handshake."""
+        self._host[fr.name].update(vals)
+        if "tau_m" in vals:
+            self.tau_m_cmd = vals["tau_m"]
+        if "counter" in vals:
+            self.counter = int(vals["counter"])
+        self._on_host_fields()
 
     def heartbeat(self) -> None:
         if self.faults.silent or self.faults.heartbeat_loss:

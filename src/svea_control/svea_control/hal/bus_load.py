@@ -29,11 +29,12 @@ the A bits before the switch (counted at the arbitration rate: an upper bound, a
 after BRS is sent at the data rate).  A frame without the bit-rate switch sends every bit
 at the arbitration rate.
 
-``joints``: N joints of the profile's kind on one bus, each at its own node ID.  A sync
-without fields is a broadcast and goes once; every other cyclic frame, and the periodic
-ones (heartbeats), once per joint.  The state is complete once every joint's state
-frames are on the wire.  A command that doubles as the sync goes once per joint, so each
-joint's sync precedes the states (the whole cycle is the state window).
+``joints``: N joints of the profile's kind on one bus, each at its own node ID.  A shared
+frame (a field-less sync, a broadcast command with every joint's torque) goes once; every
+other cyclic frame, and the periodic ones (heartbeats), once per joint.  The state is
+complete once every joint's state frames are on the wire.  A command of each joint's own
+that doubles as the sync goes once per joint, so each joint's sync precedes the states (the
+whole cycle is the state window).
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 from ..argtypes import parse_args, parser
-from .profile import FD_LENGTHS, CanProfile, FrameSpec, ProfileError, load_profile
+from .profile import FD_LENGTHS, CanProfile, FrameSpec, ProfileError, load_profile, slots
 
 
 def frame_bits(dlc: int, extended: bool = False, *, stuffing: bool = True) -> int:
@@ -142,12 +143,17 @@ def bus_load(profile: CanProfile, joints: int = 1) -> BusLoad:
         raise ValueError(f"joints: expected a positive integer, got {joints!r}")
     rate, drate = profile.bitrate, profile.data_bitrate
     s = profile.sync_frame
-    shared = [s] if s is not None and not s.fields else []           # a broadcast sync goes once
-    host = [f for f in profile.sent_by("host") if f.trigger == "cycle" and f not in shared]
+    cyclic = [f for f in profile.sent_by("host") if f.trigger == "cycle"]
+    for f in cyclic:
+        if f.shared and joints > slots(f):
+            raise ValueError(f"profile {profile.name}: shared frame {f.name} carries {slots(f)} joints, not {joints}")
+    shared = [f for f in cyclic if f.shared]                           # once per cycle for all joints
+    host = [f for f in cyclic if not f.shared]
     state = list(profile.cyclic_device_frames)
-    own_sync = [s] if s is not None and s.fields else []               # the command doubling as the sync
+    window_shared = [s] if s is not None and s.shared else []
+    own_sync = [s] if s is not None and not s.shared else []           # each joint's command doubling as the sync
     cycle = shared + (host + state) * joints
-    window = shared + (own_sync + state) * joints
+    window = window_shared + (own_sync + state) * joints
 
     def bits(frames: list[FrameSpec], stuffing: bool = True) -> int:
         return sum(sum(frame_phase_bits(f, stuffing)) for f in frames)
@@ -182,7 +188,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         ap.error("--joints must be >= 1")
     try:
         b = bus_load(load_profile(resolve_config(a.profile, "can")), a.joints)
-    except (ConfigError, ProfileError, OSError) as exc:
+    except (ConfigError, ProfileError, OSError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     who = f"{b.profile}" + (f", {b.joints} joints" if b.joints > 1 else "")

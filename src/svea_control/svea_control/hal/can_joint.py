@@ -122,7 +122,17 @@ class CanJoint:
     def read(self) -> JointReading | None:
         """Sync, collect and check cycle k's state; None when none usable arrived (the
         cycle still counts: k advances in realtime)."""
-        sample, tau_prev = self._exchange()
+        return self.finish(self.begin())
+
+    def begin(self) -> float:
+        """The sending half of :meth:`read` (the sync, and the fallback command where
+        needed); returns what :meth:`finish` takes.  An arm sends every joint's cycle,
+        then collects every joint's state."""
+        return self._send_cycle()
+
+    def finish(self, tau_prev: float) -> JointReading | None:
+        """The receiving half of :meth:`read`: collect and check cycle k's state."""
+        sample = self._receive()
         self._step_handshake(sample)
         k = self.k
         self.k += 1
@@ -178,13 +188,18 @@ class CanJoint:
     def poll(self) -> None:
         """Lockstep idle: sync and take the answer (handshakes, liveness) without
         advancing the cycle."""
-        sample, _ = self._exchange()
+        self._send_cycle()
+        self.finish_poll()
+
+    def finish_poll(self) -> None:
+        """The receiving half of :meth:`poll` (after :meth:`begin`)."""
+        sample = self._receive()
         self._step_handshake(sample)
         self.seen = self.seen or sample is not None
 
-    def _exchange(self) -> tuple[JointSample | None, float]:
-        """Sync (with the fallback command where needed), then the state by the deadline;
-        also the motor torque the joint held over the period that this sync ends."""
+    def _send_cycle(self) -> float:
+        """Sync (with the fallback command where needed); returns the motor torque the
+        joint held over the period that this sync ends."""
         with self.tx:
             tau_prev = self._applied
             if self.lockstep_timeout is not None or (self._sent_for == self._last_ns >= 0 and not (self.fault or self.sto)):
@@ -196,11 +211,15 @@ class CanJoint:
                 self._applied = sent
                 self.counts["sent_at_sync"] += 1
             self.bus.send_cycle(sent, budget_s=0.25 * self.T)
+        return tau_prev
+
+    def _receive(self) -> JointSample | None:
+        """The state by the deadline."""
         if self.lockstep_timeout is not None:
             deadline = self.clock() + self.lockstep_timeout
         else:
             deadline = (self.clock() if self._t_tick is None else self._t_tick) + self.rx_budget * self.T
-        return self.bus.receive_state(deadline), tau_prev
+        return self.bus.receive_state(deadline)
 
     def command_value(self, tau: float | None) -> float:
         """What may reach the motor: zero unless enabled, fault-free and not in safe torque

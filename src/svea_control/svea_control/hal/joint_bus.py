@@ -1,4 +1,5 @@
-"""The host side of the cyclic exchange with one joint over a python-can bus.
+"""The host side of the cyclic exchange with one joint over a python-can bus (or over
+its port of a bus that several joints share, :class:`~.arm_bus.ArmBus`).
 
 Each cycle: :meth:`JointBus.send_cycle` sends the profile's sync frame (if it has
 one) and the cyclic host frames (the motor torque command, with a counter where the
@@ -154,11 +155,15 @@ class JointBus:
         self._counter_frames = [f.name for f in profile.cyclic_device_frames if any(x.name == "counter" for x in f.fields)]
         self.k = 0
         self._cycle = _Cycle(0)
+        self._opened = False
         self.silent_cycles = silent_cycles
         self.missed_in_row = 0
         self.last_heartbeat = clock()
         self.bus_state = BusState.ACTIVE
         self.last_raw: dict[str, int] = {}
+        #: several joints on the bus (:class:`~.arm_bus.ArmBus`): takes the profile's shared
+        #: frames (the arm sends each once per cycle) instead of the bus
+        self.shared_tx: Callable[[FrameSpec, dict[str, float]], bool] | None = None
         #: takes the frames the profile does not know (True: one of the device's services,
         #: e.g. :meth:`~.cia402.Cia402Link.dispatch`); the rest count as unknown IDs
         self.on_other: Callable[[can.Message], bool] | None = None
@@ -178,6 +183,8 @@ class JointBus:
             self._send(fr, self._host_values[frame], deadline=self.clock() + 0.002)
 
     def _send(self, fr: FrameSpec, values: dict[str, float], deadline: float) -> bool:
+        if fr.shared and self.shared_tx is not None:
+            return self.shared_tx(fr, values)
         with self._tx_lock:
             return self._send_locked(fr, values, deadline)
 
@@ -206,14 +213,9 @@ class JointBus:
         """Start cycle k+1: sync (if any), then every cyclic host frame; the command
         frame carries ``tau_m``, or is left out with ``tau_m=None`` (it was sent
         already this period by :meth:`send_command`)."""
-        # whatever is still queued answered an earlier sync (it came after that cycle's
-        # deadline): taken for its status and heartbeats, but never as this cycle's state
-        before = len(self._cycle.got)
-        self.drain()
-        self.counts.late_frames += len(self._cycle.got) - before
-        with self._tx_lock:
-            self.k += 1
-            self._cycle = _Cycle(self.k)
+        if not self._opened:
+            self.open_cycle()
+        self._opened = False
         deadline = self.clock() + budget_s
         ok = True
         sync = self.profile.sync_frame
@@ -228,6 +230,20 @@ class JointBus:
                 continue
             ok &= self._send(fr, dict(self._host_values[fr.name]), deadline)
         return ok
+
+    def open_cycle(self) -> None:
+        """The first half of :meth:`send_cycle`, before anything is sent: take what is
+        still queued, and expect the next cycle's state.  An arm opens every joint's cycle
+        before the shared sync goes out, so that no joint takes its new state as a late one."""
+        # whatever is still queued answered an earlier sync (it came after that cycle's
+        # deadline): taken for its status and heartbeats, but never as this cycle's state
+        before = len(self._cycle.got)
+        self.drain()
+        self.counts.late_frames += len(self._cycle.got) - before
+        with self._tx_lock:
+            self.k += 1
+            self._cycle = _Cycle(self.k)
+        self._opened = True
 
     def send_command(self, tau_m: float, budget_s: float) -> bool:
         """The command frame now (as soon as the controller answered the state, so

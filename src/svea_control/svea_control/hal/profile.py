@@ -22,15 +22,22 @@ the profile, ``bringup_timeout_s``) names the object of each PDO field (``object
 ``"0x2010:00"``); the drive is then set up from its EDS through the ``canopen`` library before
 the cycle starts (:mod:`~svea_control.hal.cia402`), and the enable, disable and fault-reset
 sequences are CiA 402's (from ``canopen``'s state tables) unless the profile gives its own.
+
+Several joints on one bus: a profile's frame IDs are those of its ``node_id`` (default 1);
+:meth:`CanProfile.for_node` moves them to another node (ID + node - node_id, as CANopen's
+COB-IDs), and :func:`check_bus` refuses joints whose frames collide.  A ``shared: true``
+host frame goes once per cycle for every joint (a field-less sync is shared by default);
+its per-joint fields give a ``stride``, so that node ``node_id + i`` has its field ``i``
+strides on (a broadcast command carrying every joint's torque).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import yaml
 
@@ -58,6 +65,7 @@ class FieldSpec:
     byte_order: str = "little"
     unit: str = ""
     object: tuple[int, int] | None = None   # CANopen: the (index, subindex) mapped here
+    stride: int = 0              # a shared frame's per-joint field: the next joint's is this many bytes on
 
     @property
     def size(self) -> int:
@@ -89,6 +97,7 @@ class FrameSpec:
     fd: bool = False             # a CAN FD frame
     brs: bool = False            # FD with the bit-rate switch: the payload at the data bit rate
     sync: bool = False           # the host's cyclic frame that starts the device's cycle
+    shared: bool = False         # one frame for every joint on the bus (its ID is not the node's)
 
     def field(self, name: str) -> FieldSpec:
         for f in self.fields:
@@ -149,10 +158,44 @@ class CanProfile:
     source: str = ""
     data_bitrate: int = 0        # the FD data phase's bit rate; 0: the same as ``bitrate``
     canopen: CanopenSpec | None = None
+    node_id: int = 1             # the node whose IDs the frames give
 
     def __post_init__(self) -> None:
         if not self.data_bitrate:
             object.__setattr__(self, "data_bitrate", self.bitrate)
+
+    def for_node(self, node: int) -> "CanProfile":
+        """The same joint at node ID ``node``: the ID of every frame that is not shared moves
+        by ``node - node_id`` (CANopen's COB-ID = function code + node ID), and a shared
+        frame's per-joint fields (``stride``) move to the node's slot, ``node - node_id``
+        strides on.  Raises :class:`ProfileError` naming the frame that does not fit."""
+        if node == self.node_id:
+            return self
+        where = f"{self.source or self.name}: node {node}"
+        if self.canopen is not None:
+            raise ProfileError(f"{where}: a CANopen profile takes its node ID from canopen.node_id; several "
+                               "CiA 402 drives on one bus are not supported (one drive per hardware node)")
+        if not 1 <= node <= 127:
+            raise ProfileError(f"{where}: node IDs are 1..127")
+        slot = node - self.node_id
+        frames = []
+        for f in self.frames:
+            if not f.shared:
+                cid = f.can_id + slot
+                top = 0x1FFFFFFF if f.extended else 0x7FF
+                if not 0 <= cid <= top:
+                    raise ProfileError(f"{where}: frame {f.name} would have ID 0x{cid:X}, outside 0..0x{top:X}")
+                frames.append(replace(f, can_id=cid))
+                continue
+            if slot < 0 and any(x.stride for x in f.fields):
+                raise ProfileError(f"{where}: frame {f.name} carries per-joint fields from node {self.node_id} "
+                                   "on; node IDs below it have no slot")
+            fields, why = _at_slot(f, slot)
+            if why:
+                raise ProfileError(f"{where}: frame {f.name}, {why}; the frame has room for nodes "
+                                   f"{self.node_id}..{self.node_id + slots(f) - 1}")
+            frames.append(replace(f, fields=fields))
+        return replace(self, frames=tuple(frames), node_id=node)
 
     @property
     def fd(self) -> bool:
@@ -200,6 +243,32 @@ class CanProfile:
         return tuple(f for f in self.sent_by("device") if f.trigger == "sync")
 
 
+def _at_slot(f: FrameSpec, slot: int) -> tuple[tuple[FieldSpec, ...], str]:
+    """A shared frame's fields with its per-joint ones at ``slot``, and why they do not
+    fit ('' when they do)."""
+    fields = tuple(replace(x, start=x.start + slot * x.stride) if x.stride else x for x in f.fields)
+    used: dict[int, str] = {}
+    for x in fields:
+        if x.start + x.size > f.dlc:
+            return fields, f"field {x.name}: bytes {x.start}..{x.start + x.size - 1} run past the DLC {f.dlc}"
+        for b in range(x.start, x.start + x.size):
+            if b in used:
+                return fields, f"field {x.name}: byte {b} overlaps field {used[b]}"
+            used[b] = x.name
+    return fields, ""
+
+
+def slots(f: FrameSpec) -> int:
+    """How many joints a shared frame carries: any (127) without per-joint fields, else
+    the slots whose fields fit."""
+    if not any(x.stride for x in f.fields):
+        return 127
+    n = 1
+    while n < 127 and not _at_slot(f, n)[1]:
+        n += 1
+    return n
+
+
 def _err(src: str, where: str, msg: str) -> ProfileError:
     return ProfileError(f"{src}: {where}: {msg}")
 
@@ -219,7 +288,7 @@ def _field(src: str, frame: str, name: str, d: Any, dlc: int, default_order: str
     where = f"frame {frame}, field {name}"
     if not isinstance(d, Mapping):
         raise _err(src, where, "expected a mapping with start and type")
-    unknown = set(d) - {"start", "type", "scale", "offset", "byte_order", "unit", "object"}
+    unknown = set(d) - {"start", "type", "scale", "offset", "byte_order", "unit", "object", "stride"}
     if unknown:
         raise _err(src, where, f"unknown keys {sorted(unknown)}")
     if d.get("type") not in TYPES:
@@ -232,8 +301,12 @@ def _field(src: str, frame: str, name: str, d: Any, dlc: int, default_order: str
     order = d.get("byte_order", default_order)
     if order not in ("little", "big"):
         raise _err(src, where + ".byte_order", f"expected little or big, got {order!r}")
+    stride = int(_num(src, where + ".stride", d.get("stride", 0), integer=True, lo=0, hi=64))
     f = FieldSpec(name, start, d["type"], scale, offset, order, str(d.get("unit", "")),
-                  _object(src, where + ".object", d["object"]) if "object" in d else None)
+                  _object(src, where + ".object", d["object"]) if "object" in d else None, stride)
+    if stride and stride < f.size:
+        raise _err(src, where + ".stride", f"the next joint's field would overlap this one ({f.size} bytes), got "
+                                           f"{stride}")
     if start + f.size > dlc:
         raise _err(src, where, f"bytes {start}..{start + f.size - 1} run past the frame's DLC {dlc}")
     return f
@@ -423,7 +496,7 @@ def profile_from_dict(d: Mapping[str, Any], source: str = "<profile>", base: Pat
         if not isinstance(fd, Mapping):
             raise _err(src, where, "expected a mapping")
         unknown = set(fd) - {"id", "sender", "trigger", "dlc", "fields", "extended", "period_ms", "description",
-                             "fd", "brs", "sync"}
+                             "fd", "brs", "sync", "shared"}
         if unknown:
             raise _err(src, where, f"unknown keys {sorted(unknown)}")
         extended = bool(fd.get("extended", False))
@@ -463,7 +536,14 @@ def profile_from_dict(d: Mapping[str, Any], source: str = "<profile>", base: Pat
         if not isinstance(sync, bool) or (sync and (fd["sender"] != "host" or trig != "cycle")):
             raise _err(src, where + ".sync", f"only a host frame sent every cycle (trigger: cycle) can be the sync "
                                              f"(true or false), got {sync!r}")
-        frames[name] = FrameSpec(name, can_id, fd["sender"], trig, dlc, fields, extended, period, is_fd, brs, sync)
+        shared = fd.get("shared", fd["sender"] == "host" and trig == "cycle" and not fields)
+        if not isinstance(shared, bool) or (shared and fd["sender"] != "host"):
+            raise _err(src, where + ".shared", f"only a host frame can be shared by the joints of a bus (true or "
+                                               f"false; each joint sends its own state), got {shared!r}")
+        if not shared and any(f.stride for f in fields):
+            raise _err(src, where, "per-joint fields (stride) belong in a shared frame (shared: true)")
+        frames[name] = FrameSpec(name, can_id, fd["sender"], trig, dlc, fields, extended, period, is_fd, brs, sync,
+                                 shared)
     dev: dict[str, str] = {}
     for fr in frames.values():
         for f in fr.fields:
@@ -532,8 +612,41 @@ def profile_from_dict(d: Mapping[str, Any], source: str = "<profile>", base: Pat
     if any(f.brs for f in frames.values()) and "data_bitrate" not in d:
         raise _err(src, "data_bitrate", "CAN FD frames with the bit-rate switch need the data phase's bit rate "
                                         "(e.g. data_bitrate: 5000000)")
+    node_id = int(_num(src, "node_id", d.get("node_id", co.node_id if co else 1), integer=True, lo=1, hi=127))
+    if co is not None and node_id != co.node_id:
+        raise _err(src, "node_id", f"{node_id} differs from canopen.node_id {co.node_id}")
     return CanProfile(str(d["name"]), str(d.get("description", "")), bitrate, tuple(frames.values()), handshake,
-                      tuple(faults), hb, source, data_bitrate, co)
+                      tuple(faults), hb, source, data_bitrate, co, node_id)
+
+
+def check_bus(profiles: Sequence[CanProfile], joints: Sequence[str]) -> None:
+    """Refuse joints (``profiles[i]`` for joint ``joints[i]``, each at its node) whose frames
+    cannot share one bus: an ID used by two joints' own frames, or a shared frame that the
+    joints do not agree on.  The message names both joints and the frame."""
+    own: dict[int, tuple[str, str]] = {}
+    shared: dict[int, tuple[str, FrameSpec]] = {}
+    rates = {(p.bitrate, p.data_bitrate) for p in profiles}
+    if len(rates) > 1:
+        raise ProfileError(f"joints {', '.join(joints)}: one bus runs at one bit rate, the profiles give "
+                           f"{', '.join(f'{a}/{b}' for a, b in sorted(rates))}")
+    for p, j in zip(profiles, joints):
+        for f in p.frames:
+            if f.shared:
+                if f.can_id in own:
+                    o = own[f.can_id]
+                    raise ProfileError(f"{j} (node {p.node_id}): shared frame {f.name} has ID 0x{f.can_id:X}, "
+                                       f"which is {o[0]}'s frame {o[1]}")
+                prev = shared.setdefault(f.can_id, (j, f))
+                g = prev[1]
+                if (g.name, g.dlc, g.fd, g.sync) != (f.name, f.dlc, f.fd, f.sync):
+                    raise ProfileError(f"{j} (node {p.node_id}): shared frame ID 0x{f.can_id:X} is {f.name} "
+                                       f"here and {g.name} for {prev[0]}")
+                continue
+            if f.can_id in own or f.can_id in shared:
+                o = own.get(f.can_id) or (shared[f.can_id][0], shared[f.can_id][1].name)
+                raise ProfileError(f"{j} (node {p.node_id}): frame {f.name} has ID 0x{f.can_id:X}, which is "
+                                   f"{o[0]}'s frame {o[1]}; choose node IDs whose frames do not overlap")
+            own[f.can_id] = (j, f.name)
 
 
 def load_profile(path: str | Path) -> CanProfile:

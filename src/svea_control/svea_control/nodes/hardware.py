@@ -1,4 +1,5 @@
-"""``hardware``: the elastic joint over CAN (python-can), a drop-in for the plant node.
+"""``hardware``: the elastic joint over CAN (python-can), a drop-in for the plant node;
+an arm's joints on one bus, one node ID each.
 
 Same topics, services and (where they overlap) parameters as ``svea_sim plant``:
 it publishes ``joint_states`` and ``motor_states`` each cycle, named by the system's
@@ -40,6 +41,12 @@ step, and no cycle runs (cleanup and configure retry it).  An EMCY from the driv
 fault.  ``~/reset`` runs the profile's fault reset (CiA 402: controlword 0x80) and clears
 the latched fault without enabling.
 
+An arm (a system of N joints): every joint runs the profile at its node ID (``node_ids``;
+:meth:`~svea_control.hal.profile.CanProfile.for_node`) on the one bus, through
+:class:`~svea_control.hal.can_arm.CanArm`: a cycle has a state only when every joint's
+arrived, a fault of one joint (named in the fault and on ``/diagnostics``) latches every
+joint to zero torque, and enabling runs every joint's handshake.  CiA 402 drives: one per node.
+
 Lifecycle: *configure* opens the bus and starts the cyclic exchange (zero torque,
 disabled); *activate* runs the enable handshake and fails, with the reason, when it
 does not complete; *deactivate* runs the disable handshake (zero torque); *cleanup*
@@ -66,10 +73,12 @@ from svea_msgs_py import qos, topics
 from ..core.config import resolve_config
 from ..hal.bus_load import bus_load
 from ..hal.bus_open import open_bus
+from ..hal.arm_bus import ArmBus
+from ..hal.can_arm import CanArm
 from ..hal.can_joint import CanJoint
 from ..hal.cia402 import BringUpReport, Cia402Error, Cia402Link, bring_up
 from ..hal.joint_bus import BusState, JointBus
-from ..hal.profile import load_profile
+from ..hal.profile import check_bus, load_profile
 from ..runtime import JointReading, TorqueCommand
 from .common import EXECUTOR, diagnostics_msg, main_for, print_summary, status, wall_timer
 from .joint_host import (CPU_AFFINITY, MAX_COMMAND_AGE, MIN_SUBSCRIBERS, PUBLISH_RATE_HZ, QOS_RELIABLE, RT_PRIORITY,
@@ -92,6 +101,8 @@ SCHEMA = Schema(
               "can0 up type can bitrate ...`; must equal the profile's", unit="bit/s", lo=10000, hi=1000000,
               read_only=True),
         Param("profile_file", "string", "dlr_bench", "CAN profile (path or name under config/can)", read_only=True),
+        Param("node_ids", "int[]", [], "each joint's node ID on the bus, in the system's joint order (empty: the "
+              "profile's node_id, then the IDs after it)", lo=1, hi=127, read_only=True, per_joint=True, allow_empty=True),
         Param("system_file", "string", "table2_svea", "system YAML: the actuator limits", read_only=True),
         Param("rate_hz", "double", 3000.0, "cycle rate (refused on SocketCAN when the profile's frames do not fit)",
               unit="Hz", lo=1.0, hi=10000.0, read_only=True),
@@ -111,17 +122,18 @@ SCHEMA = Schema(
               "worth)", lo=0, hi=1000000, read_only=True),
         Param("max_step", "double", 0.05, "largest plausible encoder step in one cycle", unit="rad", lo=1e-6,
               read_only=True),
-        Param("tau_j_limit", "double", 0.0, "largest plausible |tau_j| (0: 3 tau_m_max)", unit="Nm", lo=0.0,
+        Param("tau_j_limit", "double", 0.0, "largest plausible |tau_j| (0: 3 tau_m_max of each joint)", unit="Nm",
+              lo=0.0,
               read_only=True),
         RT_PRIORITY,
         CPU_AFFINITY,
         MIN_SUBSCRIBERS,
         QOS_RELIABLE,
         PUBLISH_RATE_HZ,
-        Param("tau_m_max", "double", Derived("system_file: actuator.tau_m_max",
-                                             lambda c: float(c.system.actuator.tau_m_max[0])),
-              "motor torque limit: every command is clamped to it (hardware)", unit="Nm", lo=0.0, lo_open=True,
-              finite=False, read_only=True),
+        Param("tau_m_max", "double[]", Derived("system_file: actuator.tau_m_max",
+                                               lambda c: [float(x) for x in c.system.actuator.tau_m_max]),
+              "each joint's motor torque limit: every command is clamped to it (hardware)", unit="Nm", lo=0.0,
+              lo_open=True, finite=False, read_only=True, per_joint=True),
     ),
     publishes=(
         Topic(topics.JOINT_STATES, "sensor_msgs/msg/JointState", "CONTROL_PUB", "q, qdot, tau_j"),
@@ -166,13 +178,26 @@ class HardwareNode(JointHostNode):
         do_autostart = bool(g["autostart"])
         self.transition_error = ""
         system = ctx.system
-        if system.n != 1:
-            raise ValueError(f"system_file: the hardware node drives one joint, {g['system_file']} has {system.n}")
         self.actuator = system.actuator
-        if not math.isfinite(float(self.actuator.tau_m_max[0])):
+        if not all(math.isfinite(float(x)) for x in self.actuator.tau_m_max):
             raise ValueError(f"system_file {g['system_file']}: actuator.tau_m_max must be finite on hardware "
                              "(the motor torque limit the node clamps to)")
-        self.profile = load_profile(resolve_config(g["profile_file"], "can"))
+        base = load_profile(resolve_config(g["profile_file"], "can"))
+        ids = [int(x) for x in g["node_ids"]] or [base.node_id + i for i in range(system.n)]
+        if len(ids) != system.n:
+            raise ValueError(f"node_ids: {len(ids)} IDs for the {system.n} joints of {g['system_file']} "
+                             f"({', '.join(system.joint_names)})")
+        if len(set(ids)) != len(ids):
+            raise ValueError(f"node_ids: each joint needs its own node ID, got {ids}")
+        if system.n > 1 and base.canopen is not None:
+            raise ValueError(f"profile {base.name}: several CiA 402 drives on one bus are not supported (one drive "
+                             "per hardware node)")
+        #: each joint's profile at its node ID (an arm: on one bus, checked for colliding frames)
+        self.profiles = tuple(base.for_node(i) for i in ids)
+        if system.n > 1:
+            check_bus(self.profiles, system.joint_names)
+        self.node_ids = tuple(ids)
+        self.profile = self.profiles[0]
         if int(g["bitrate"]) != self.profile.bitrate:
             raise ValueError(f"bitrate {g['bitrate']} differs from the profile's {self.profile.bitrate} "
                              f"({self.profile.name})")
@@ -185,7 +210,7 @@ class HardwareNode(JointHostNode):
         self.lockstep_timeout = float(g["lockstep_timeout"])
         self.duration_ns = int(round(float(g["duration"]) * 1e9))
         self.rx_budget = float(g["rx_budget"])
-        self.bus_load = bus_load(self.profile)
+        self.bus_load = bus_load(base, system.n)
         why = self.bus_load.check(rate_hz, self.rx_budget)
         real_bus = bus_factory is None and g["interface"] == "socketcan"
         if why and real_bus:
@@ -193,7 +218,7 @@ class HardwareNode(JointHostNode):
         if why:   # virtual and UDP buses have no bit timing: the cycle runs, a real bus could not carry it
             self.get_logger().warning(f"{why} (this bus has no bit timing, so it runs here)")
         self.max_step = float(g["max_step"])
-        self.tau_j_limit = float(g["tau_j_limit"]) or 3.0 * float(self.actuator.tau_m_max[0])
+        self.tau_j_limit = float(g["tau_j_limit"])   # 0: 3 tau_m_max of each joint
         wd = int(g["watchdog_cycles"]) or max(1, int(math.ceil(0.1 * rate_hz)))
         self.init_host(system.joint_names, self.actuator.tau_m_max, rate_hz, lockstep=lockstep,
                        max_age=int(g["max_command_age"]), watchdog_cycles=wd, reliable=bool(g["qos_reliable"]),
@@ -204,8 +229,9 @@ class HardwareNode(JointHostNode):
         self._bus_args = (g["interface"], g["channel"], int(g["bitrate"]))
         self._silent = int(g["silent_cycles"]) or max(2, int(math.ceil(0.02 * rate_hz)))
         self.bus: can.BusABC | None = None
-        self.jb: JointBus | None = None
-        self.joint: CanJoint | None = None   # the joint interface of the cycle, while configured
+        self.jb: JointBus | None = None     # the first joint's exchange (an arm's bus state is every joint's)
+        self.joint: CanJoint | CanArm | None = None   # the joint interface of the cycle, while configured
+        self.arm_bus: ArmBus | None = None
         self.cia402: Cia402Link | None = None
         self.cia402_report: BringUpReport | None = None
         self.bringup_error = ""
@@ -229,10 +255,20 @@ class HardwareNode(JointHostNode):
             self.transition_error = f"cannot open CAN {iface}:{ch}: {exc}"
             self.get_logger().error(self.transition_error)
             return FAILURE
-        self.jb = JointBus(self.bus, self.profile, silent_cycles=self._silent)
-        j = CanJoint(self.jb, self.rate_hz, float(self.actuator.tau_m_max[0]), float(self.actuator.K_j[0]),
-                     rx_budget=self.rx_budget, max_step=self.max_step, tau_j_limit=self.tau_j_limit,
-                     lockstep_timeout=self.lockstep_timeout if self.lockstep else None, stamps=self.cycle_clock)
+        a = self.actuator
+        lockstep_timeout = self.lockstep_timeout if self.lockstep else None
+        if len(self.profiles) > 1:
+            names = tuple(self.names)
+            self.arm_bus = ArmBus(self.bus, self.profiles, names)
+            j = CanArm(self.arm_bus, names, self.rate_hz, a.tau_m_max, a.K_j, silent_cycles=self._silent,
+                       stamps=self.cycle_clock, rx_budget=self.rx_budget, max_step=self.max_step,
+                       tau_j_limit=self.tau_j_limit or None, lockstep_timeout=lockstep_timeout)
+            self.jb = j.buses[0]
+        else:
+            self.jb = JointBus(self.bus, self.profile, silent_cycles=self._silent)
+            j = CanJoint(self.jb, self.rate_hz, float(a.tau_m_max[0]), float(a.K_j[0]), rx_budget=self.rx_budget,
+                         max_step=self.max_step, tau_j_limit=self.tau_j_limit or None,
+                         lockstep_timeout=lockstep_timeout, stamps=self.cycle_clock)
         j.k = self.gate.k                    # the cycle counter goes on across a reconfigure
         j.sto_source = lambda: self.gate.sto
         j.on_fault = self._on_fault
@@ -241,7 +277,9 @@ class HardwareNode(JointHostNode):
         self.make_host(j, deferred=self.chain is None, ready=self._ready if self.lockstep else None, idle=j.poll,
                        lock=self._lock)
         self.start_cycle()
-        self.get_logger().info(f"hardware configured: {self.profile.name} on {self.bus.channel_info} at "
+        joints = "" if len(self.profiles) == 1 else f" ({len(self.profiles)} joints at nodes " \
+            f"{', '.join(map(str, self.node_ids))})"
+        self.get_logger().info(f"hardware configured: {self.profile.name}{joints} on {self.bus.channel_info} at "
                                f"{self.rate_hz:g} Hz (disabled: activate, or call ~/enable)")
         return SUCCESS
 
@@ -300,8 +338,8 @@ class HardwareNode(JointHostNode):
             self.joint.stop()
         except can.CanError:
             pass
-        self.bus.shutdown()
-        self.bus = None
+        (self.arm_bus or self.bus).shutdown()
+        self.bus = self.arm_bus = None
 
     @property
     def enabled(self) -> bool:
@@ -315,7 +353,10 @@ class HardwareNode(JointHostNode):
     def deliver(self, cmd: TorqueCommand) -> None:
         """The answer to the newest state goes out at once."""
         if self.joint is not None:
-            self.joint.answer(cmd.stamp_ns, float(cmd.tau_m[0]))
+            if self.arm_bus is None:
+                self.joint.answer(cmd.stamp_ns, float(cmd.tau_m[0]))
+            else:
+                self.joint.answer(cmd.stamp_ns, cmd.tau_m)
 
     def on_trip(self, reason: str) -> None:
         if self.joint is not None:   # the fault logs it
@@ -433,6 +474,8 @@ class HardwareNode(JointHostNode):
     def _can_counts(self) -> dict[str, Any]:
         if self.jb is None:
             return {}
+        if isinstance(self.joint, CanArm):
+            return {**self.joint.joint_counts(), "can_shared_frames_tx": self.joint.arm_bus.frames_tx}
         return {**self.joint.counts, **{f"can_{k}": v for k, v in self.jb.counts.as_dict().items()}}
 
     def _publish_diagnostics(self) -> None:

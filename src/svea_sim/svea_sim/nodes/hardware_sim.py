@@ -37,6 +37,7 @@ from ..device_bus import DeviceBus
 from ..bench_model import BenchParams
 from ..plant import PlantParams
 from ..virtual_device import make_virtual_joint
+from ..virtual_arm import VirtualArm
 from ..virtual_joint import FaultInjection
 
 
@@ -52,6 +53,8 @@ SCHEMA = Schema(
               lo=0.0, read_only=True),
         Param("scenario_file", "string", "", "optional scenario YAML: its tau_ext schedule (as the plant node "
               "applies it, from the first cycle on)", read_only=True),
+        Param("fault_joints", "string[]", [], "an arm: the joints the fault injection applies to (empty: every "
+              "joint)", read_only=True, allow_empty=True),
         Param("silent", "bool", False, "fault injection: stop answering"),
         Param("fault", "bool", False, "fault injection: raise the device fault"),
         Param("drop_rate", "double", 0.0, "fault injection: fraction of state frames dropped", lo=0.0, hi=1.0),
@@ -87,11 +90,18 @@ class VirtualJointNode(Node):
         self.device_bus = device_bus
         self.bus = device_bus.device_port if device_bus is not None else can.Bus(interface="virtual", channel=channel)
         # lockstep with the hardware node: a period is integrated when its command arrives
-        plant = PlantParams.from_dict(system.plant, 1)
-        self.joint = make_virtual_joint(self.bus, hardware.profile, system.actuator, plant, self.rate_hz,
-                                        q0=float(q0), faults=FaultInjection(), encoder_resolution=float(res),
-                                        lockstep=hardware.lockstep,
-                                        bench=BenchParams.from_dict(system.bench, 1, plant.F_c))
+        self.n = system.n
+        if self.n == 1:
+            plant = PlantParams.from_dict(system.plant, 1)
+            self.joint = make_virtual_joint(self.bus, hardware.profile, system.actuator, plant, self.rate_hz,
+                                            q0=float(q0), faults=FaultInjection(), encoder_resolution=float(res),
+                                            lockstep=hardware.lockstep,
+                                            bench=BenchParams.from_dict(system.bench, 1, plant.F_c))
+        else:   # an arm: every joint at its node, one plant (the description's links where it has them)
+            self.joint = VirtualArm(self.bus, hardware.profiles, system.joint_names, system.actuator,
+                                    PlantParams.from_system(system), self.rate_hz, q0=[float(q0)] * self.n,
+                                    faults=FaultInjection(), fault_joints=list(v["fault_joints"]) or None,
+                                    encoder_resolution=float(res), lockstep=hardware.lockstep)
         # fault injection, settable at runtime (ros2 param set /svea/virtual_joint silent true)
         for name in SCHEMA.names:
             if hasattr(self.joint.faults, name):
@@ -99,9 +109,9 @@ class VirtualJointNode(Node):
         self.add_on_set_parameters_callback(self._on_params)
         # tau_ext at the host's stamp of each period the joint integrates (the same cycle in lockstep)
         self.stamps = hardware.cycle_clock
-        self.tau_ext = SetpointSchedule(np.zeros(1), int(v["setpoint_queue_size"]))
+        self.tau_ext = SetpointSchedule(np.zeros(self.n), int(v["setpoint_queue_size"]))
         if scen_file:
-            scen = load_scenario(resolve_config(scen_file, "scenarios"), 1)
+            scen = load_scenario(resolve_config(scen_file, "scenarios"), self.n)
             for ns, val in scen.tau_ext_events():
                 self.tau_ext.add_relative(ns, val)
         self.joint.tau_ext_at = self._tau_ext_at
@@ -139,8 +149,9 @@ class VirtualJointNode(Node):
                         self.joint.clear_fault()
         return SetParametersResult(successful=True)
 
-    def _tau_ext_at(self, k: int) -> float:
-        return float(self.tau_ext.at(self.stamps.stamp(k))[0])
+    def _tau_ext_at(self, k: int) -> float | np.ndarray:
+        v = self.tau_ext.at(self.stamps.stamp(k))
+        return float(v[0]) if self.n == 1 else np.array(v, dtype=float)
 
     def close(self) -> None:
         if self.device_bus is None:

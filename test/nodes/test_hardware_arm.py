@@ -1,0 +1,54 @@
+"""An arm on one CAN bus through the ROS graph, deterministic: the hardware node drives the
+coupled two-link arm's joints at node IDs 1 and 2 (``dlr_arm``: one broadcast sync, each
+joint's own frames) against the virtual arm on python-can's virtual bus, both controllers
+in its cycle, in lockstep.  The run follows the offline simulator of the same arm to the
+resolution of the CAN frames on both joints, and reports each joint's counters."""
+
+from __future__ import annotations
+
+import numpy as np
+
+import svea_sim.bringup as bringup
+from svea_sim.bringup import RunConfig
+from svea_sim.runner import load_setup
+
+ARM_SCENARIO = """name: planar2_can
+duration: 0.8
+q0: [0.0, 0.0]
+q_d:
+  - {t: 0.0, value: [0.5, 0.3]}
+tau_ext:
+  - {start: 0.3, end: 0.5, value: [5.0, 0.0]}
+"""
+
+
+def test_arm_over_can_in_lockstep_follows_the_simulator_on_every_joint(domain, tmp_path):
+    scenario = tmp_path / "arm.yaml"
+    scenario.write_text(ARM_SCENARIO)
+    out = tmp_path / "run"
+    s = bringup.run(RunConfig(mode="lockstep", rate_hz=3000.0, system="planar2_svea", controller="sim_svea_tc_df",
+                              scenario=str(scenario), out=out, hardware=True, can_profile="dlr_arm",
+                              deployment="composed", timeout=180.0,
+                              extra={"hardware": {"lockstep_timeout": 10.0}}), log=lambda *_: None)
+    logs = "\n".join(f"--- {p.name}\n{p.read_text()[-2000:]}" for p in sorted(out.glob("*.log")))
+    assert s["completed"] and s["clean_shutdown"], (s["exit_codes"], s.get("hardware_enable"), logs)
+    assert s["hardware_enable"]["success"], s["hardware_enable"]
+    hw = s["nodes"]["/svea/hardware"]
+    for j in ("joint_a", "joint_b"):
+        assert hw[f"{j}.can_incomplete_cycles"] == 0 and hw[f"{j}.faults"] == 0, hw
+        assert hw[f"{j}.sent_on_answer"] >= 2400, hw
+    assert s["recorded_cycles"] == 2400
+    rec = dict(np.load(out / "recording.npz"))
+    setup = load_setup("planar2_svea", "sim_svea_tc_df", str(scenario))
+    sim = setup.simulation().run(setup.scenario)
+    assert rec["q"].shape == (2400, 2)
+    # the frames carry q and tau_j at 0.1 arcsec and 0.1 mNm: the loop sees those, the
+    # simulator the exact values; both joints agree to far below their motion
+    dq = np.max(np.abs(rec["q"] - sim.q), axis=0)
+    assert np.all(dq < 2e-5), f"max |q_can - q_sim| per joint = {dq}"
+    assert np.min(sim.q[-1]) > 0.2                  # both links lifted against gravity
+    from rosbags.highlevel import AnyReader
+    with AnyReader([out / "run"]) as r:
+        c = next(c for c in r.connections if c.topic == "/svea/joint_states")
+        _, _, raw = next(iter(r.messages(connections=[c])))
+        assert list(r.deserialize(raw, c.msgtype).name) == ["joint_a", "joint_b"]
