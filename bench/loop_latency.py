@@ -29,6 +29,9 @@ Deployments (svea-bringup ``--deployment``):
   frames would take 183 % of the 1 Mbit/s bus);
 * ``composed_lwr7`` -- ``composed`` on the 7-joint arm (``lwr7``: coupled links through
   Pinocchio, 7 JointState entries a message), its main scenario, at 1 kHz only;
+  ``composed_hardware_arm`` the same arm over CAN FD, its seven joints at node IDs 1..7 on one
+  bus (``dlr_arm_fd``: one shared command, seven state frames), the virtual arm in a process
+  of its own over the rig's Unix datagram CAN, at 1 kHz only;
 * ``split`` -- the plant and the torque loop in one cycle, the impedance node in its own
   process (tau_d by topic);
 * ``separate`` -- plant, torque and impedance nodes in three processes over DDS.
@@ -74,6 +77,9 @@ DEPLOYMENTS = {"composed": dict(deployment="composed"),
                "composed_hardware_cia402": dict(deployment="composed", hardware=True, joint_process=True,
                                                 can_profile="cia402_cst", rates=(1000.0,)),
                "composed_lwr7": dict(deployment="composed", system="lwr7", scenario="lwr7_main", rates=(1000.0,)),
+               "composed_hardware_arm": dict(deployment="composed", hardware=True, joint_process=True,
+                                             can_profile="dlr_arm_fd", system="lwr7", scenario="lwr7_main",
+                                             rates=(1000.0,)),
                "split": dict(deployment="split"),
                "separate": dict(deployment="separate")}
 NETNS = "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && exec \"$@\""
@@ -92,6 +98,9 @@ def one(rate: float, dep: str, seconds: float, out: Path) -> dict:
                transport, "--can-profile", spec.get("can_profile", "dlr_bench"), "--rate", str(rate),
                "--controller", CONTROLLER[rate], "--duration", str(seconds),
                "--no-record", "--no-mcap", "--out", str(where)]
+        for key in ("system", "scenario"):
+            if key in spec:
+                cmd += [f"--{key}", spec[key]]
         if transport == "udp_multicast":   # it binds every interface: only in a private network namespace
             cmd = ["unshare", "-n", "sh", "-c", NETNS, "sh", *cmd]
         subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=dict(os.environ))

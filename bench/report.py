@@ -175,7 +175,10 @@ def main() -> int:
         from loop_latency import table
         out += ["## The 7-joint arm composed at 1 kHz (`bench/loop_latency.py`)", "", header(la), "",
                 "`composed_lwr7` (the coupled arm of `config/systems/lwr7.yaml`, its main scenario) against the "
-                "single joint composed and the floors of the same run (columns as above).", "",
+                "single joint composed and the floors of the same run (columns as above). `composed_hardware_arm`: "
+                "the same arm over CAN FD, its seven joints at node IDs 1..7 on one bus (`dlr_arm_fd`: one shared "
+                "command, seven state frames), the virtual arm in its own process over the rig's Unix datagram "
+                "CAN (no bit timing: the row times the two processes, not a bus).", "",
                 table(la["runs"], la["floor"]), ""]
         fl = {f["name"]: f for f in la["floor"] if f["rate_hz"] == 1000.0}
         for r in la["runs"]:

@@ -57,7 +57,7 @@ def params(tmp_path: Path, extra: dict | None = None) -> Path:
                                                 "silent_cycles": 50,
                                                 "system_file": system, "watchdog_cycles": 100,
                                                 "min_subscribers": 3}},
-         "/svea/virtual_joint": {"ros__parameters": {"q0": 0.0}},
+         "/svea/virtual_joint": {"ros__parameters": {"q0": [0.0]}},
          "/svea/plant": {"ros__parameters": {"mode": "realtime", "rate_hz": RATE, "q0": [0.0], "system_file": system,
                                              "watchdog_cycles": 100, "min_subscribers": 3}},
          "/svea/torque_controller": {"ros__parameters": dict(common)},

@@ -2,7 +2,8 @@
 coupled two-link arm's joints at node IDs 1 and 2 (``dlr_arm``: one broadcast sync, each
 joint's own frames) against the virtual arm on python-can's virtual bus, both controllers
 in its cycle, in lockstep.  The run follows the offline simulator of the same arm to the
-resolution of the CAN frames on both joints, and reports each joint's counters."""
+resolution of the CAN frames on both joints (each starting at its own q0), and reports each
+joint's counters."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from svea_sim.runner import load_setup
 
 ARM_SCENARIO = """name: planar2_can
 duration: 0.8
-q0: [0.0, 0.0]
+q0: [0.2, -0.1]
 q_d:
   - {t: 0.0, value: [0.5, 0.3]}
 tau_ext:
@@ -52,3 +53,42 @@ def test_arm_over_can_in_lockstep_follows_the_simulator_on_every_joint(domain, t
         c = next(c for c in r.connections if c.topic == "/svea/joint_states")
         _, _, raw = next(iter(r.messages(connections=[c])))
         assert list(r.deserialize(raw, c.msgtype).name) == ["joint_a", "joint_b"]
+
+
+def _arm_params(tmp_path, hardware: dict) -> str:
+    import yaml
+    params = {"/**/control_node": {"ros__parameters": {"joint": "can", "impedance": "in_process"}},
+              "/**/hardware": {"ros__parameters": {"interface": "socketcan", "channel": "can0",
+                                                   "system_file": "planar2_svea", "rate_hz": 250.0, **hardware}},
+              "/**/torque_controller": {"ros__parameters": {"system_file": "planar2_svea",
+                                                            "controller_file": "sim_svea_tc_df_500hz"}},
+              "/**/impedance_controller": {"ros__parameters": {"system_file": "planar2_svea",
+                                                               "controller_file": "sim_svea_tc_df_500hz",
+                                                               "q_d": [0.0, 0.0]}}}
+    f = tmp_path / "arm_params.yaml"
+    f.write_text(yaml.safe_dump(params))
+    return str(f)
+
+
+def test_joint_types_and_node_ids_of_an_arm_are_checked_before_the_bus_opens(procs, repo_root, tmp_path):
+    # a second joint type: dlr_arm's frames with a finer torque scale (a smaller module)
+    wrist = (repo_root / "config" / "can" / "dlr_arm.yaml").read_text().replace("name: dlr_arm", "name: dlr_arm_wrist")
+    wrist = wrist.replace("tau_m:   {start: 0, type: int32, scale: 1.0e-4", "tau_m:   {start: 0, type: int32, scale: 1.0e-5")
+    assert "scale: 1.0e-5" in wrist
+    (tmp_path / "dlr_arm_wrist.yaml").write_text(wrist)
+    mixed = {"profile_files": ["dlr_arm", str(tmp_path / "dlr_arm_wrist.yaml")], "node_ids": [1, 2]}
+    p = procs.start("arm_ok", "svea_control.nodes.control_node", ["--params-file", _arm_params(tmp_path, mixed)])
+    assert p.wait(60.0) == 2, p.output()[-3000:]
+    out = p.output()
+    assert "cannot open CAN socketcan:can0" in out and "cannot run at" not in out, out[-3000:]
+    # dlr_bench at consecutive node IDs: its state frames collide, and the node names both joints
+    p = procs.start("arm_collide", "svea_control.nodes.control_node",
+                    ["--params-file", _arm_params(tmp_path, {"profile_file": "dlr_bench", "node_ids": [1, 2]})])
+    assert p.wait(60.0) == 2, p.output()[-3000:]
+    out = p.output()
+    assert "joint_b (node 2): frame motor_state has ID 0x182, which is joint_a's frame link_state" in out, out[-3000:]
+    assert "cannot open CAN" not in out
+    p = procs.start("arm_ids", "svea_control.nodes.control_node",
+                    ["--params-file", _arm_params(tmp_path, {"profile_file": "dlr_arm", "node_ids": [3, 3]})])
+    assert p.wait(60.0) == 2, p.output()[-3000:]
+    assert "node_ids: each joint needs its own node ID, got [3, 3]" in p.output(), p.output()[-3000:]

@@ -51,6 +51,26 @@ def test_robot_canfd_params_file_is_valid_up_to_opening_the_fd_bus(procs, repo_r
     assert "cannot run at" not in out
 
 
+def test_robot_arm_params_file_is_valid_up_to_opening_the_fd_bus(procs, repo_root, tmp_path):
+    # seven joints at 1 kHz fit dlr_arm_fd's shared command with a receive window of 0.8
+    # periods; no SocketCAN here, so the node ends with exit 2 naming the FD command
+    params = repo_root / "config" / "ros" / "robot_arm_canfd.yaml"
+    p = procs.start("control_node", "svea_control.nodes.control_node", ["--params-file", str(params)])
+    assert p.wait(60.0) == 2, p.output()[-3000:]
+    out = p.output()
+    assert "cannot open CAN socketcan:can0" in out and "fd on" in out and "cannot run at" not in out, out[-3000:]
+    # with the default window (0.6 periods) the states do not fit, and the node says so first
+    text = params.read_text().replace("rx_budget: 0.8", "rx_budget: 0.6")
+    narrow = tmp_path / "arm_narrow.yaml"
+    narrow.write_text(text)
+    p = procs.start("control_node_narrow", "svea_control.nodes.control_node", ["--params-file", str(narrow)])
+    assert p.wait(60.0) == 2, p.output()[-3000:]
+    out = p.output()
+    assert "profile dlr_arm_fd with 7 joints cannot run at 1000 Hz" in out and "receive window of 600 us" in out, \
+        out[-3000:]
+    assert "cannot open CAN" not in out
+
+
 def test_robot_cia402_params_file_is_valid_up_to_opening_the_bus(procs, repo_root):
     # the CiA 402 profile and its EDS load and the rate fits the bus; no SocketCAN here
     params = repo_root / "config" / "ros" / "robot_cia402.yaml"

@@ -165,7 +165,7 @@ def node_parameters(cfg: RunConfig, managed: bool = False) -> dict[str, dict[str
                                  if k in plant} | {"profile_file": cfg.can_profile,
                                                    **{k: plant[k] for k in ("rt_priority", "cpu_affinity")
                                                       if k in plant}}
-        out[f"{ns}/virtual_joint"] = {"q0": float(scen.q0[0])}
+        out[f"{ns}/virtual_joint"] = {"q0": [float(x) for x in scen.q0]}
         if cfg.joint_process:
             if cfg.joint_transport not in JOINT_TRANSPORTS:
                 raise ConfigError("--joint-transport", f"expected one of {', '.join(JOINT_TRANSPORTS)}, got "
@@ -269,7 +269,7 @@ def start_children(cfg: RunConfig, params_file: Path, env: dict[str, str]) -> li
         iface, channel = joint_bus_of(cfg)
         cmd = [sys.executable, "-m", "svea_sim.virtual_device", "--interface", iface, "--channel",
                channel, "--rate", str(cfg.rate_hz), "--profile", cfg.can_profile, "--system",
-               str(resolve_config(cfg.system, "systems")), "--q0", str(float(q0[0]))]
+               str(resolve_config(cfg.system, "systems")), "--q0", ",".join(repr(float(x)) for x in q0)]
         children.append(Child("virtual_joint", subprocess.Popen(cmd, stdout=open(log, "w"), stderr=subprocess.STDOUT,
                                                                 env=env), log))
     for name, module in groups:

@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 
 from svea_control.core.config import config_dir
-from svea_control.hal.bus_load import bus_load, main
+from svea_control.hal.bus_load import arm_bus_load, bus_load, main
 from svea_control.hal.profile import ProfileError, check_bus, load_profile, profile_from_dict
 
 CAN = config_dir() / "can"
@@ -94,6 +94,15 @@ def test_seven_joints_at_1khz_fit_on_fd_with_a_shared_command_only():
     assert two.cycle_bits - one.cycle_bits == one.cycle_bits - 55
     with pytest.raises(ValueError, match="shared frame motor_torque_cmd carries 7 joints, not 8"):
         bus_load(ARM_FD, 8)
+
+
+def test_an_arm_of_two_joint_types_counts_each_shared_frame_once():
+    wrist = profile_from_dict({**__import__("yaml").safe_load((CAN / "dlr_arm.yaml").read_text()),
+                               "name": "dlr_arm_wrist"}).for_node(2)
+    mixed = arm_bus_load([ARM, wrist])
+    assert mixed.profile == "dlr_arm + dlr_arm_wrist" and mixed.joints == 2
+    assert mixed.cycle_bits == bus_load(ARM, 2).cycle_bits      # one sync, each joint's own frames
+    assert mixed.state_s == pytest.approx(bus_load(ARM, 2).state_s)
 
 
 def test_the_tool_says_so(capsys):

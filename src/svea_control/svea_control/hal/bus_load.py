@@ -141,28 +141,49 @@ def bus_load(profile: CanProfile, joints: int = 1) -> BusLoad:
     (see the module docstring)."""
     if isinstance(joints, bool) or not isinstance(joints, int) or joints < 1:
         raise ValueError(f"joints: expected a positive integer, got {joints!r}")
-    rate, drate = profile.bitrate, profile.data_bitrate
-    s = profile.sync_frame
-    cyclic = [f for f in profile.sent_by("host") if f.trigger == "cycle"]
-    for f in cyclic:
-        if f.shared and joints > slots(f):
+    for f in profile.sent_by("host"):
+        if f.trigger == "cycle" and f.shared and joints > slots(f):
             raise ValueError(f"profile {profile.name}: shared frame {f.name} carries {slots(f)} joints, not {joints}")
-    shared = [f for f in cyclic if f.shared]                           # once per cycle for all joints
-    host = [f for f in cyclic if not f.shared]
-    state = list(profile.cyclic_device_frames)
-    window_shared = [s] if s is not None and s.shared else []
-    own_sync = [s] if s is not None and not s.shared else []           # each joint's command doubling as the sync
-    cycle = shared + (host + state) * joints
-    window = window_shared + (own_sync + state) * joints
+    return arm_bus_load([profile] * joints)
+
+
+def arm_bus_load(profiles: Sequence[CanProfile]) -> BusLoad:
+    """The per-cycle traffic of one bus whose joints run ``profiles`` (one each, at their
+    node IDs; joint types may differ): each shared frame once, every other frame per joint."""
+    if not profiles:
+        raise ValueError("an arm needs at least one joint")
+    rate, drate = profiles[0].bitrate, profiles[0].data_bitrate
+    shared: dict[int, FrameSpec] = {}   # once per cycle for all joints
+    window_shared: dict[int, FrameSpec] = {}
+    cycle: list[FrameSpec] = []
+    window: list[FrameSpec] = []
+    for p in profiles:
+        s = p.sync_frame
+        for f in p.sent_by("host"):
+            if f.trigger != "cycle":
+                continue
+            if f.shared:
+                shared.setdefault(f.can_id, f)
+            else:
+                cycle.append(f)
+        if s is not None and s.shared:
+            window_shared.setdefault(s.can_id, s)
+        elif s is not None:          # each joint's command doubling as the sync
+            window.append(s)
+        cycle += p.cyclic_device_frames
+        window += p.cyclic_device_frames
+    cycle = list(shared.values()) + cycle
+    window = list(window_shared.values()) + window
 
     def bits(frames: list[FrameSpec], stuffing: bool = True) -> int:
         return sum(sum(frame_phase_bits(f, stuffing)) for f in frames)
 
     def seconds(frames: list[FrameSpec]) -> float:
         return sum(frame_time_s(f, rate, drate) for f in frames)
-    periodic = joints * sum(frame_time_s(f, rate, drate) * 1000.0 / f.period_ms
-                            for f in profile.frames if f.trigger == "periodic" and f.period_ms > 0)
-    return BusLoad(profile.name, joints, rate, drate, profile.fd, bits(cycle), bits(window),
+    periodic = sum(frame_time_s(f, rate, drate) * 1000.0 / f.period_ms
+                   for p in profiles for f in p.frames if f.trigger == "periodic" and f.period_ms > 0)
+    name = " + ".join(dict.fromkeys(p.name for p in profiles))
+    return BusLoad(name, len(profiles), rate, drate, any(p.fd for p in profiles), bits(cycle), bits(window),
                    bits(cycle, False), seconds(cycle), seconds(window), periodic)
 
 

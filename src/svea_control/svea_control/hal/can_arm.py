@@ -59,8 +59,8 @@ class CanArm:
         self.fault_joint = -1        # the joint whose fault stopped the arm
         self.counts = {"no_state": 0}
         self._stopping = False
-        self._fallback: Callable[[], np.ndarray | None] = lambda: None
-        self._fb_cache: tuple[int, np.ndarray | None] | None = None
+        self._fb: np.ndarray | None = None     # this cycle's fallback, once asked
+        self._fb_asked = False
 
     @property
     def profiles(self) -> tuple[CanProfile, ...]:
@@ -96,17 +96,16 @@ class CanArm:
         """As :meth:`CanJoint.prepare`, the fallback a vector (one torque per joint), asked
         at most once per cycle."""
         fb = fallback if callable(fallback) else (lambda: fallback)
-        self._fb_cache = None
+        self._fb_asked = False
         for i, j in enumerate(self.joints):
             j.prepare(t_tick, lambda i=i, fb=fb: self._fallback_at(i, fb))
 
     def _fallback_at(self, i: int, fb: Callable[[], np.ndarray | float | None]) -> float | None:
-        if self._fb_cache is None:
+        if not self._fb_asked:
             v = fb()
-            self._fb_cache = (0, None if v is None else np.broadcast_to(np.asarray(v, dtype=float).reshape(-1),
-                                                                        (self.n,)))
-        v = self._fb_cache[1]
-        return None if v is None else float(v[i])
+            self._fb = None if v is None else np.broadcast_to(np.asarray(v, dtype=float).reshape(-1), (self.n,))
+            self._fb_asked = True
+        return None if self._fb is None else float(self._fb[i])
 
     def read(self) -> JointReading | None:
         """Every joint's cycle sent, then every joint's state collected; None unless all arrived."""

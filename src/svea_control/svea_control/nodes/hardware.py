@@ -71,7 +71,7 @@ from std_srvs.srv import Trigger
 from svea_msgs_py import qos, topics
 
 from ..core.config import resolve_config
-from ..hal.bus_load import bus_load
+from ..hal.bus_load import arm_bus_load
 from ..hal.bus_open import open_bus
 from ..hal.arm_bus import ArmBus
 from ..hal.can_arm import CanArm
@@ -101,6 +101,8 @@ SCHEMA = Schema(
               "can0 up type can bitrate ...`; must equal the profile's", unit="bit/s", lo=10000, hi=1000000,
               read_only=True),
         Param("profile_file", "string", "dlr_bench", "CAN profile (path or name under config/can)", read_only=True),
+        Param("profile_files", "string[]", [], "an arm of joint types: each joint's CAN profile, in the system's "
+              "joint order (empty: profile_file for every joint)", read_only=True, per_joint=True, allow_empty=True),
         Param("node_ids", "int[]", [], "each joint's node ID on the bus, in the system's joint order (empty: the "
               "profile's node_id, then the IDs after it)", lo=1, hi=127, read_only=True, per_joint=True, allow_empty=True),
         Param("system_file", "string", "table2_svea", "system YAML: the actuator limits", read_only=True),
@@ -182,23 +184,27 @@ class HardwareNode(JointHostNode):
         if not all(math.isfinite(float(x)) for x in self.actuator.tau_m_max):
             raise ValueError(f"system_file {g['system_file']}: actuator.tau_m_max must be finite on hardware "
                              "(the motor torque limit the node clamps to)")
-        base = load_profile(resolve_config(g["profile_file"], "can"))
+        names = list(g["profile_files"]) or [g["profile_file"]] * system.n
+        if len(names) != system.n:
+            raise ValueError(f"profile_files: {len(names)} profiles for the {system.n} joints of {g['system_file']}")
+        loaded = {n: load_profile(resolve_config(n, "can")) for n in dict.fromkeys(names)}
+        base = loaded[names[0]]
         ids = [int(x) for x in g["node_ids"]] or [base.node_id + i for i in range(system.n)]
         if len(ids) != system.n:
             raise ValueError(f"node_ids: {len(ids)} IDs for the {system.n} joints of {g['system_file']} "
                              f"({', '.join(system.joint_names)})")
         if len(set(ids)) != len(ids):
             raise ValueError(f"node_ids: each joint needs its own node ID, got {ids}")
-        if system.n > 1 and base.canopen is not None:
+        if system.n > 1 and any(p.canopen is not None for p in loaded.values()):
             raise ValueError(f"profile {base.name}: several CiA 402 drives on one bus are not supported (one drive "
                              "per hardware node)")
         #: each joint's profile at its node ID (an arm: on one bus, checked for colliding frames)
-        self.profiles = tuple(base.for_node(i) for i in ids)
+        self.profiles = tuple(loaded[n].for_node(i) for n, i in zip(names, ids))
         if system.n > 1:
             check_bus(self.profiles, system.joint_names)
         self.node_ids = tuple(ids)
         self.profile = self.profiles[0]
-        if int(g["bitrate"]) != self.profile.bitrate:
+        if any(int(g["bitrate"]) != p.bitrate for p in self.profiles):
             raise ValueError(f"bitrate {g['bitrate']} differs from the profile's {self.profile.bitrate} "
                              f"({self.profile.name})")
         rate_hz = float(g["rate_hz"])
@@ -210,7 +216,7 @@ class HardwareNode(JointHostNode):
         self.lockstep_timeout = float(g["lockstep_timeout"])
         self.duration_ns = int(round(float(g["duration"]) * 1e9))
         self.rx_budget = float(g["rx_budget"])
-        self.bus_load = bus_load(base, system.n)
+        self.bus_load = arm_bus_load(self.profiles)
         why = self.bus_load.check(rate_hz, self.rx_budget)
         real_bus = bus_factory is None and g["interface"] == "socketcan"
         if why and real_bus:

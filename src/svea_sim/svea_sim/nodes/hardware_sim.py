@@ -48,7 +48,8 @@ SCHEMA = Schema(
     summary="The device side of a CAN profile, backed by the plant, in the hardware_sim process: it answers the "
             "hardware node's frames as the joint module would, with fault injection settable at runtime.",
     params=(
-        Param("q0", "double", 0.0, "initial link position (at rest)", unit="rad", read_only=True),
+        Param("q0", "double[]", [], "initial link position of each joint, at rest (empty: 0)", unit="rad",
+              read_only=True, allow_empty=True),
         Param("encoder_resolution", "double", 0.0, "encoder quantisation (before the frame's own)", unit="rad",
               lo=0.0, read_only=True),
         Param("scenario_file", "string", "", "optional scenario YAML: its tau_ext schedule (as the plant node "
@@ -82,9 +83,12 @@ class VirtualJointNode(Node):
         kwargs.setdefault("namespace", topics.NAMESPACE)
         super().__init__("virtual_joint", **kwargs)
         v = SCHEMA.declare(self)
-        q0, res, scen_file = v["q0"], v["encoder_resolution"], v["scenario_file"]
+        res, scen_file = v["encoder_resolution"], v["scenario_file"]
         sys_file = hardware.get_parameter("system_file").value
         system = load_system(resolve_config(sys_file, "systems"))
+        q0 = [float(x) for x in v["q0"]] or [0.0] * system.n
+        if len(q0) != system.n:
+            raise ValueError(f"q0: {len(q0)} values for the {system.n} joints of {sys_file}")
         self.rate_hz = hardware.rate_hz
         # device_bus: the joint answers inside the host's send() (no thread of its own)
         self.device_bus = device_bus
@@ -94,12 +98,12 @@ class VirtualJointNode(Node):
         if self.n == 1:
             plant = PlantParams.from_dict(system.plant, 1)
             self.joint = make_virtual_joint(self.bus, hardware.profile, system.actuator, plant, self.rate_hz,
-                                            q0=float(q0), faults=FaultInjection(), encoder_resolution=float(res),
+                                            q0=q0[0], faults=FaultInjection(), encoder_resolution=float(res),
                                             lockstep=hardware.lockstep,
                                             bench=BenchParams.from_dict(system.bench, 1, plant.F_c))
         else:   # an arm: every joint at its node, one plant (the description's links where it has them)
             self.joint = VirtualArm(self.bus, hardware.profiles, system.joint_names, system.actuator,
-                                    PlantParams.from_system(system), self.rate_hz, q0=[float(q0)] * self.n,
+                                    PlantParams.from_system(system), self.rate_hz, q0=q0,
                                     faults=FaultInjection(), fault_joints=list(v["fault_joints"]) or None,
                                     encoder_resolution=float(res), lockstep=hardware.lockstep)
         # fault injection, settable at runtime (ros2 param set /svea/virtual_joint silent true)
