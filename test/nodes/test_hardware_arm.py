@@ -92,3 +92,52 @@ def test_joint_types_and_node_ids_of_an_arm_are_checked_before_the_bus_opens(pro
                     ["--params-file", _arm_params(tmp_path, {"profile_file": "dlr_arm", "node_ids": [3, 3]})])
     assert p.wait(60.0) == 2, p.output()[-3000:]
     assert "node_ids: each joint needs its own node ID, got [3, 3]" in p.output(), p.output()[-3000:]
+
+
+def test_one_silent_joint_stops_the_arm_and_diagnostics_name_it(domain, procs, ros, tmp_path):
+    """Realtime, through the graph: the two-link arm on dlr_arm at 250 Hz (hardware node,
+    both controllers and the virtual arm in one process); joint_b falls silent (fault
+    injection on it only), the arm stops with zero torque, /diagnostics names joint_b and
+    counts its missing states; once it answers again ``~/enable`` brings the arm back."""
+    from graph_util import NO_SAMPLED_GUARD, controller_at_rate, write_params
+    from std_srvs.srv import Trigger
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+    from svea_sim.bringup import NODE_MODULES, node_parameters
+
+    cfg = RunConfig(mode="realtime", rate_hz=250.0, system="planar2_svea", scenario="planar2_main",
+                    controller=str(controller_at_rate(tmp_path, 250.0)), hardware=True, can_profile="dlr_arm",
+                    deployment="composed", mcap=False, scenario_driver=False,
+                    extra={"hardware": {"silent_cycles": 25, "min_subscribers": 0},
+                           "virtual_joint": {"fault_joints": ["joint_b"]},
+                           "torque_controller": NO_SAMPLED_GUARD, "impedance_controller": NO_SAMPLED_GUARD})
+    params = write_params(tmp_path / "params.yaml", node_parameters(cfg))
+    procs.start("stack", NODE_MODULES["hardware"], ["--params-file", str(params)], ["--composed"])
+    HW = "/svea/hardware"
+
+    def call(srv: str):
+        c = ros.node.create_client(Trigger, srv)
+        assert c.wait_for_service(timeout_sec=30.0), srv
+        return ros.result(c.call_async(Trigger.Request()), 30.0)
+
+    def set_param(name: str, value) -> None:
+        c = ros.node.create_client(SetParameters, "/svea/virtual_joint/set_parameters")
+        assert c.wait_for_service(timeout_sec=30.0)
+        req = SetParameters.Request()
+        req.parameters = [Parameter(name, value=value).to_parameter_msg()]
+        assert ros.result(c.call_async(req), 10.0).results[0].successful
+
+    ros.wait_diag(HW, lambda d: d.get("published", 0) > 50, timeout=60.0)
+    res = call(f"{HW}/enable")
+    assert res.success, res.message
+    ros.wait_diag(HW, lambda d: d.get("enabled") is True, timeout=10.0)
+    set_param("silent", True)
+    d = ros.wait_diag(HW, lambda d: str(d.get("fault", "")).startswith("joint_b: joint silent"), timeout=15.0)
+    assert d["enabled"] is False and d["safe_torque_off"] is True
+    assert d["joint_b.can_incomplete_cycles"] > 0 and d["joint_a.faults"] == 1 and d["joint_b.faults"] == 1
+    set_param("silent", False)
+    res = call(f"{HW}/enable")
+    assert res.success, res.message
+    d = ros.wait_diag(HW, lambda d: d.get("enabled") is True and not d.get("fault"), timeout=10.0)
+    codes = procs.stop()
+    assert all(c == 0 for c in codes.values()), (codes, procs.describe())
