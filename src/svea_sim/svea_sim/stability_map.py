@@ -26,7 +26,7 @@ from svea_control.core.sampled import Link, closed_loop, continuous_closed_loop
 
 from .metrics import GROWTH_WINDOW_S, growth_rate
 from .simulator import ProgressFn
-from .sweep import MIN_WINDOWS, Example
+from .example import MIN_WINDOWS, Example
 
 LOG_DT = 1e-3       # [s] the sweep's log step, on which growth_rate fits
 

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -17,27 +16,12 @@ from svea_control.core import ActuatorParams, ConfigError, ImpedanceGains, gains
 from svea_control.core.params import check_range
 
 from .bench_model import BenchParams
+from .example import MIN_WINDOWS, Example
 from .metrics import GROWTH_WINDOW_S, growth_rate
 from .plant import Environment, PlantParams
 from .scenario import Scenario, Step
 from .simulator import ProgressFn, SimResult, Simulation
-
-
-MIN_WINDOWS = 8   # envelope windows a growth-rate verdict needs
-
-
-@dataclass(frozen=True)
-class Example:
-    """The gravity-free SvEA example of Sec. V-A (K_j, sigma and K_e vary per cell)."""
-
-    M: float = 1.0
-    D_l: float = 0.01
-    B: float = 1.62
-    D_j: float = 10.0
-    K_p: float = 100.0
-    K_d: float = 20.0
-    q_d: float = 0.1
-    law: str = "svea_tc_df"
+from .stability_map import continuous_responses
 
 
 def grid_cells(ke: Sequence[float], kj: Sequence[float], sigma: Sequence[float]) -> list[tuple[float, float, float]]:
@@ -108,7 +92,6 @@ def run_cells(cells: Sequence[tuple[float, float, float]], *, duration: float = 
     scen = scen.with_duration(duration)
     res: SimResult | None = None
     if ideal and method == "exact":
-        from .stability_map import continuous_responses   # it builds on this module's Example
         t, qdot = continuous_responses(cells, duration, ex, progress=progress)
     else:
         if ideal:
