@@ -25,7 +25,7 @@ from svea_control.hal.codec import decode
 from svea_control.hal.profile import CanProfile, FrameSpec, check_bus
 
 from .plant import FJRPlant, PlantParams
-from .virtual_joint import FaultInjection, VirtualJoint
+from .virtual_joint import DeviceThread, FaultInjection, VirtualJoint
 
 
 class _ArmJoint(VirtualJoint):
@@ -49,10 +49,12 @@ class _ArmJoint(VirtualJoint):
                 "deflection": th - q, "tau_m_actual": float(a.tau_m_applied[i]), "counter": float(self.counter)}
 
 
-class VirtualArm:
+class VirtualArm(DeviceThread):
     """Device side of the joints ``names`` (``profiles[i]`` at its node) on ``bus``, one
     plant (see the module docstring); call :meth:`start` (a thread) or :meth:`handle` per
     frame."""
+
+    thread_name = "virtual-arm"
 
     def __init__(self, bus: can.BusABC, profiles: Sequence[CanProfile], names: Sequence[str],
                  actuator: ActuatorParams, plant: PlantParams, rate_hz: float, q0: Sequence[float] | None = None,
@@ -155,24 +157,3 @@ class VirtualArm:
         for j in self.joints:
             if j.faults is self.faults:
                 j.clear_fault()
-
-    # -- thread -----------------------------------------------------------------------------------
-    def start(self, on_thread_start: Callable[[], None] | None = None) -> None:
-        self._on_thread_start = on_thread_start
-        self._stop.clear()
-        self._thread = threading.Thread(target=self._run, name="virtual-arm", daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        if getattr(self, "_on_thread_start", None) is not None:
-            self._on_thread_start()
-        while not self._stop.is_set():
-            msg = self.bus.recv(timeout=0.005)
-            if msg is not None:
-                self.handle(msg)
-            self.heartbeat()
-
-    def stop(self) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)

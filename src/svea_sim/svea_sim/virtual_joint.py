@@ -50,7 +50,43 @@ class FaultInjection:
     seed: int = 0
 
 
-class VirtualJoint:
+class DeviceThread:
+    """The device's own thread: each frame from :attr:`bus` to :meth:`handle`, and
+    :meth:`heartbeat` in between, until :meth:`stop`."""
+
+    bus: can.BusABC
+    thread_name = "virtual-joint"
+    _stop: threading.Event
+    _thread: threading.Thread | None
+
+    def handle(self, msg: can.Message) -> None:
+        raise NotImplementedError
+
+    def heartbeat(self) -> None:
+        raise NotImplementedError
+
+    def start(self, on_thread_start: Callable[[], None] | None = None) -> None:
+        self._on_thread_start = on_thread_start
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, name=self.thread_name, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        if getattr(self, "_on_thread_start", None) is not None:
+            self._on_thread_start()
+        while not self._stop.is_set():
+            msg = self.bus.recv(timeout=0.005)
+            if msg is not None:
+                self.handle(msg)
+            self.heartbeat()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+
+
+class VirtualJoint(DeviceThread):
     """Device side of ``profile`` on ``bus``; call :meth:`start` (a thread) or
     :meth:`handle` per received frame."""
 
@@ -269,24 +305,3 @@ class VirtualJoint:
             if fr.trigger == "periodic" and now >= self._next_hb[fr.name]:
                 self._next_hb[fr.name] = now + fr.period_ms * 1e-3
                 self._send(fr, {"nmt_state": 5.0})
-
-    # -- thread -----------------------------------------------------------------------------------
-    def start(self, on_thread_start: Callable[[], None] | None = None) -> None:
-        self._on_thread_start = on_thread_start
-        self._stop.clear()
-        self._thread = threading.Thread(target=self._run, name="virtual-joint", daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        if getattr(self, "_on_thread_start", None) is not None:
-            self._on_thread_start()
-        while not self._stop.is_set():
-            msg = self.bus.recv(timeout=0.005)
-            if msg is not None:
-                self.handle(msg)
-            self.heartbeat()
-
-    def stop(self) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
