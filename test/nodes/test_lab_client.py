@@ -5,7 +5,8 @@
 In every deployment (composed, split, separate; realtime, and lockstep on ``/clock``):
 the link follows the client's q_d, and the stamps of ``joint_states`` are the node
 clock's time.  On a 2-joint system a message naming the joints in another order goes
-to the right joints, and one naming an unknown joint is refused, counted and named.
+to the right joints, and one naming an unknown joint is refused, counted and named; on the
+coupled two-link arm of a robot description the client moves both links against gravity.
 Wall-clock runs assert only what holds with a busy core: the link reaches its target
 within a generous time, stamps are near the clock (the median, not every message).
 """
@@ -150,3 +151,20 @@ def test_joints_are_matched_by_name_and_unknown_names_refused(procs, ros, client
     assert codes == {"control_node": 0}, procs.describe()
     log = procs.procs[0].output()   # the warning names the joint (warnings are throttled to one a second)
     assert "q_d refused: name: unknown joint 'elbow' (configured: joint_a, joint_b)" in log, log[-3000:]
+
+
+def test_a_default_qos_client_drives_the_coupled_arm_by_joint_name(procs, ros, client, tmp_path):
+    # the two-link arm of a robot description (coupled links, gravity compensated): the same
+    # client, names in its own order, moves both links against gravity and holds them there
+    start_stack(procs, tmp_path, "composed", system="planar2_svea")
+    ros.wait_diag(PLANT, lambda d: int(d.get("answers", 0)) > 50, timeout=60.0, what="the loop closed")
+    wait_for(lambda: client.pub.get_subscription_count() >= 1, 30.0, 0.05, "a q_d reader matched")
+    wait_for(lambda: client.position("joint_a") is not None and client.position("joint_b") is not None, 30.0,
+             0.05, "both joints by name")
+    client.send({"joint_b": 0.3, "joint_a": 0.4})
+    wait_for(lambda: abs(client.position("joint_a") - 0.4) < 0.01 and abs(client.position("joint_b") - 0.3) < 0.01,
+             60.0, 0.05, f"joint_a at 0.4 and joint_b at 0.3 (now {client.q})")
+    d = ros.wait_diag(IMPEDANCE, lambda d: d.get("q_d_setpoints", 0) >= 1, timeout=10.0, what="the set-point counted")
+    assert d.get("rejected_q_d", 0) == 0, d
+    codes = procs.stop()
+    assert codes == {"control_node": 0}, procs.describe()
