@@ -171,6 +171,24 @@ def test_a_device_fault_on_one_joint_latches_every_joint():
         rig.close()
 
 
+def test_bus_off_stops_the_arm_and_is_the_bus_s_not_a_joint_s():
+    rig = Rig("dlr_arm_fd", (1, 2), fault_joints=["joint_b"])
+    try:
+        assert rig.enable()[1]
+        rig.cycle([1.0, 1.0])
+        rig.faults.error_frame = "bus_off"            # one error frame, seen by every joint's exchange
+        for _ in range(3):
+            rig.cycle([1.0, 1.0])
+            if rig.arm.fault:
+                break
+        assert rig.arm.fault == "the bus: bus-off", rig.arm.fault
+        assert all(j.fault for j in rig.arm.joints) and not rig.arm.enabled
+        rig.cycle([1.0, 1.0])                         # every joint's exchange has taken it by now
+        assert [jb.counts.bus_off for jb in rig.arm.buses] == [1, 1]
+    finally:
+        rig.close()
+
+
 def test_an_arm_is_refused_where_its_frames_cannot_share_the_bus():
     bench = load_profile(config_dir() / "can" / "dlr_bench.yaml")
     bus = can.Bus(interface="virtual", channel="arm-refused")

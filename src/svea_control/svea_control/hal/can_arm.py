@@ -57,6 +57,7 @@ class CanArm:
         self.on_fault: Callable[[str], None] = lambda reason: None
         self.on_enabled: Callable[[], None] = lambda: None
         self.fault_joint = -1        # the joint whose fault stopped the arm
+        self._why = ""
         self.counts = {"no_state": 0}
         self._stopping = False
         self._fb: np.ndarray | None = None     # this cycle's fallback, once asked
@@ -162,10 +163,11 @@ class CanArm:
 
     @property
     def fault(self) -> str:
-        """'' without a fault; otherwise the joint that stopped the arm, and why."""
+        """'' without a fault; otherwise the joint that stopped the arm (or the bus, for a
+        bus-off), and why."""
         i = self.fault_joint
         if i >= 0 and self.joints[i].fault:
-            return f"{self.names[i]}: {self.joints[i].fault}"
+            return self._why
         for name, j in zip(self.names, self.joints):
             if j.fault:
                 return f"{name}: {j.fault}"
@@ -181,9 +183,11 @@ class CanArm:
             return
         self._stopping = True
         try:
+            # bus-off is the bus's, not the joint's that saw it first
+            why = f"the bus: {reason}" if reason == "bus-off" else f"{self.names[i]}: {reason}"
             if self.fault_joint < 0 or not self.joints[self.fault_joint].fault:
-                self.fault_joint = i
-            self.on_fault(f"{self.names[i]}: {reason}")
+                self.fault_joint, self._why = i, why
+            self.on_fault(why)
             for k, j in enumerate(self.joints):
                 if k != i:
                     j.set_fault(f"stopped with the arm: {self.names[i]} faulted")
