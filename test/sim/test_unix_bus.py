@@ -81,6 +81,22 @@ def test_a_full_receiver_is_enobufs_and_a_classic_bus_refuses_fd(channel) -> Non
         b.shutdown()
 
 
+def test_a_full_receiver_is_enobufs_also_after_a_receive_with_a_timeout(channel) -> None:
+    # the sender's own receive timeout must not turn a full peer queue into a wait and a
+    # raw TimeoutError (which the HAL would not take as a CAN error)
+    a = UnixDatagramBus(channel)
+    b = UnixDatagramBus(channel)
+    try:
+        assert a.recv(timeout=0.05) is None          # the socket now carries a timeout
+        with pytest.raises(can.CanOperationError) as exc:
+            for _ in range(100_000):
+                a.send(can.Message(arbitration_id=0x1, data=bytes(8)))
+        assert exc.value.error_code == errno.ENOBUFS
+    finally:
+        a.shutdown()
+        b.shutdown()
+
+
 def test_a_peer_that_went_away_is_dropped(channel) -> None:
     a = UnixDatagramBus(channel)
     b = UnixDatagramBus(channel)

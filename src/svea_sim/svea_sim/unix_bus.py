@@ -60,6 +60,10 @@ class UnixDatagramBus(can.BusABC):
         except OSError as exc:
             self.sock.close()
             raise can.CanInitializationError(f"unix_dgram channel {channel}: {exc.strerror}") from exc
+        # frames go out on a socket of their own that never blocks: the bound one carries the
+        # receive timeout, with which a full peer queue would wait and raise a timeout
+        self._tx = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+        self._tx.setblocking(False)
         self._own = receive_own_messages
         self._peers: list[str] = []   # every socket a frame goes to (its own with receive_own_messages)
         self._peers_at = -1.0
@@ -97,11 +101,14 @@ class UnixDatagramBus(can.BusABC):
         gone = False
         for p in self._peers:
             try:
-                self.sock.sendto(buf, socket.MSG_DONTWAIT, p)
+                self._tx.sendto(buf, p)
             except (FileNotFoundError, ConnectionRefusedError):
                 gone = True
             except BlockingIOError as exc:
                 raise can.CanOperationError(f"unix_dgram: the queue of {p} is full", error_code=errno.ENOBUFS) from exc
+            except OSError as exc:
+                raise can.CanOperationError(f"unix_dgram send to {p}: {exc.strerror or exc}",
+                                            error_code=exc.errno) from exc
         if gone:
             self._refresh(now)
 
@@ -131,6 +138,7 @@ class UnixDatagramBus(can.BusABC):
     def shutdown(self) -> None:
         super().shutdown()
         self.sock.close()
+        self._tx.close()
         try:
             os.unlink(self.path)
         except FileNotFoundError:

@@ -100,7 +100,7 @@ class ArmBus:
     def _send(self, msg: can.Message) -> bool:
         try:
             self.bus.send(msg, timeout=0.001)
-        except can.CanError:
+        except (can.CanError, OSError):
             return False
         self.frames_tx += 1
         return True

@@ -140,11 +140,11 @@ class CanArm:
         for j in self.joints:
             j.finish_poll()
 
-    def _open(self) -> None:
+    def _open(self, drain: bool = True) -> None:
         """Every joint's cycle opened before the shared sync goes out (:meth:`JointBus.open_cycle`)."""
         self.arm_bus.begin_cycle()
         for jb in self.buses:
-            jb.open_cycle()
+            jb.open_cycle(drain)
 
     # -- state, faults and handshakes ---------------------------------------------------------------
     @property
@@ -217,7 +217,7 @@ class CanArm:
 
     def stop(self) -> None:
         """Zero torque and the disable fields on every joint, sent once."""
-        self._open()
+        self._open(drain=False)
         for j in self.joints:
             j.stop()
         self.arm_bus.flush()

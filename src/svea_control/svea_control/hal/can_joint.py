@@ -300,4 +300,4 @@ class CanJoint:
             self.bus.set_host_field(fr, fl, v)
         with self.tx:
             self._applied = 0.0
-            self.bus.send_cycle(0.0, budget_s=0.01)
+            self.bus.send_cycle(0.0, budget_s=0.01, drain=False)   # nothing to read: the bus may be what failed

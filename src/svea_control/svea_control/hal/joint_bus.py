@@ -205,16 +205,17 @@ class JointBus:
                     continue
                 self.counts.tx_failed += 1
                 return False
-            except can.CanError:
+            except (can.CanError, OSError):   # OSError: an interface that raises the system's error
                 self.counts.tx_failed += 1
                 return False
 
-    def send_cycle(self, tau_m: float | None, budget_s: float) -> bool:
+    def send_cycle(self, tau_m: float | None, budget_s: float, drain: bool = True) -> bool:
         """Start cycle k+1: sync (if any), then every cyclic host frame; the command
         frame carries ``tau_m``, or is left out with ``tau_m=None`` (it was sent
-        already this period by :meth:`send_command`)."""
+        already this period by :meth:`send_command`).  ``drain=False``: send without
+        reading the bus first (a last command on a bus whose receiving failed)."""
         if not self._opened:
-            self.open_cycle()
+            self.open_cycle(drain)
         self._opened = False
         deadline = self.clock() + budget_s
         ok = True
@@ -231,15 +232,16 @@ class JointBus:
             ok &= self._send(fr, dict(self._host_values[fr.name]), deadline)
         return ok
 
-    def open_cycle(self) -> None:
+    def open_cycle(self, drain: bool = True) -> None:
         """The first half of :meth:`send_cycle`, before anything is sent: take what is
         still queued, and expect the next cycle's state.  An arm opens every joint's cycle
         before the shared sync goes out, so that no joint takes its new state as a late one."""
         # whatever is still queued answered an earlier sync (it came after that cycle's
         # deadline): taken for its status and heartbeats, but never as this cycle's state
-        before = len(self._cycle.got)
-        self.drain()
-        self.counts.late_frames += len(self._cycle.got) - before
+        if drain:
+            before = len(self._cycle.got)
+            self.drain()
+            self.counts.late_frames += len(self._cycle.got) - before
         with self._tx_lock:
             self.k += 1
             self._cycle = _Cycle(self.k)
@@ -318,7 +320,7 @@ class JointBus:
             left = max(0.0, deadline - self.clock())
             try:
                 msg = self.bus.recv(timeout=left)
-            except can.CanError:
+            except (can.CanError, OSError):
                 self.counts.rx_failed += 1
                 msg = None
             if msg is None:
@@ -349,7 +351,7 @@ class JointBus:
         while True:
             try:
                 msg = self.bus.recv(timeout=0.0)
-            except can.CanError:
+            except (can.CanError, OSError):
                 return
             if msg is None:
                 return

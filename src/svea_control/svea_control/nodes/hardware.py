@@ -364,6 +364,18 @@ class HardwareNode(JointHostNode):
             else:
                 self.joint.answer(cmd.stamp_ns, cmd.tau_m)
 
+    def cycle_failed(self, exc: Exception) -> None:
+        """An error ended the cycle: latch it as the fault, then zero torque and the disable
+        fields on the bus, so that the joint does not hold the last command."""
+        if self.joint is None:
+            return
+        try:
+            with self._lock:
+                self.joint.set_fault(f"cycle stopped: {exc!r}")
+                self.joint.stop()
+        except Exception as again:  # noqa: BLE001 - the bus may be what failed
+            self.get_logger().error(f"could not command zero torque after the cycle stopped: {again!r}")
+
     def on_trip(self, reason: str) -> None:
         if self.joint is not None:   # the fault logs it
             self.joint.set_fault(f"watchdog: {reason}")

@@ -229,8 +229,9 @@ class JointHostNode(ManagedNode):
             host.run(start=self._start_clock)
             self.finished_cycle()
         except Exception as exc:  # noqa: BLE001 - the context goes away under us at shutdown
-            if not host.stopping.is_set() and rclpy.ok():
+            if not host.stopping.is_set() and rclpy.ok(context=self.context):
                 self.get_logger().error(f"cycle stopped: {exc!r}")
+                self.cycle_failed(exc)
                 raise
 
     def before_cycle(self) -> bool:
@@ -239,6 +240,10 @@ class JointHostNode(ManagedNode):
 
     def finished_cycle(self) -> None:
         """After the loop ended (stopped, or the joint finished)."""
+
+    def cycle_failed(self, exc: Exception) -> None:
+        """In the cycle thread, when an error ended the cycle: leave the joint safe (the
+        hardware node commands zero torque and disables it)."""
 
     def _start_clock(self) -> None:
         """The first tick: the start time of the stamps, once.  Realtime: the node's clock
