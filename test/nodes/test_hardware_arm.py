@@ -73,7 +73,8 @@ def _arm_params(tmp_path, hardware: dict) -> str:
 def test_joint_types_and_node_ids_of_an_arm_are_checked_before_the_bus_opens(procs, repo_root, tmp_path):
     # a second joint type: dlr_arm's frames with a finer torque scale (a smaller module)
     wrist = (repo_root / "config" / "can" / "dlr_arm.yaml").read_text().replace("name: dlr_arm", "name: dlr_arm_wrist")
-    wrist = wrist.replace("tau_m:   {start: 0, type: int32, scale: 1.0e-4", "tau_m:   {start: 0, type: int32, scale: 1.0e-5")
+    wrist = wrist.replace("tau_m:   {start: 0, type: int32, scale: 1.0e-4",
+                          "tau_m:   {start: 0, type: int32, scale: 1.0e-5")
     assert "scale: 1.0e-5" in wrist
     (tmp_path / "dlr_arm_wrist.yaml").write_text(wrist)
     mixed = {"profile_files": ["dlr_arm", str(tmp_path / "dlr_arm_wrist.yaml")], "node_ids": [1, 2]}

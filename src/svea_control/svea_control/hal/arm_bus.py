@@ -92,8 +92,9 @@ class ArmBus:
                     for x in fr.fields:
                         if x.stride:
                             out[x.start:x.start + x.size] = mine[x.start:x.start + x.size]
-                ok &= self._send(can.Message(arbitration_id=first.can_id, data=bytes(out), is_extended_id=first.extended,
-                                             dlc=first.dlc, is_fd=first.fd, bitrate_switch=first.brs))
+                ok &= self._send(can.Message(arbitration_id=first.can_id, data=bytes(out),
+                                             is_extended_id=first.extended, dlc=first.dlc, is_fd=first.fd,
+                                             bitrate_switch=first.brs))
             self._pending.clear()
             return ok
 

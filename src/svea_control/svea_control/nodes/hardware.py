@@ -104,7 +104,8 @@ SCHEMA = Schema(
         Param("profile_files", "string[]", [], "an arm of joint types: each joint's CAN profile, in the system's "
               "joint order (empty: profile_file for every joint)", read_only=True, per_joint=True, allow_empty=True),
         Param("node_ids", "int[]", [], "each joint's node ID on the bus, in the system's joint order (empty: the "
-              "profile's node_id, then the IDs after it)", lo=1, hi=127, read_only=True, per_joint=True, allow_empty=True),
+              "profile's node_id, then the IDs after it)", lo=1, hi=127, read_only=True, per_joint=True,
+              allow_empty=True),
         Param("system_file", "string", "table2_svea", "system YAML: the actuator limits", read_only=True),
         Param("rate_hz", "double", 3000.0, "cycle rate (refused on SocketCAN when the profile's frames do not fit)",
               unit="Hz", lo=1.0, hi=10000.0, read_only=True),
@@ -125,8 +126,7 @@ SCHEMA = Schema(
         Param("max_step", "double", 0.05, "largest plausible encoder step in one cycle", unit="rad", lo=1e-6,
               read_only=True),
         Param("tau_j_limit", "double", 0.0, "largest plausible |tau_j| (0: 3 tau_m_max of each joint)", unit="Nm",
-              lo=0.0,
-              read_only=True),
+              lo=0.0, read_only=True),
         RT_PRIORITY,
         CPU_AFFINITY,
         MIN_SUBSCRIBERS,
