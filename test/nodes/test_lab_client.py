@@ -132,12 +132,17 @@ def test_a_sim_time_client_drives_the_link_in_lockstep(procs, ros, client, tmp_p
     assert all(c == 0 for c in codes.values()), procs.describe()
 
 
-def test_joints_are_matched_by_name_and_unknown_names_refused(procs, ros, client, tmp_path):
-    start_stack(procs, tmp_path, "composed", system="two_joint_svea")
+def wait_for_both_joints(ros, client: LabClient) -> None:
+    """The loop closed, the client's q_d matched, joint_a and joint_b read by name."""
     ros.wait_diag(PLANT, lambda d: int(d.get("answers", 0)) > 50, timeout=60.0, what="the loop closed")
     wait_for(lambda: client.pub.get_subscription_count() >= 1, 30.0, 0.05, "a q_d reader matched")
     wait_for(lambda: client.position("joint_a") is not None and client.position("joint_b") is not None, 30.0,
              0.05, "both joints by name")
+
+
+def test_joints_are_matched_by_name_and_unknown_names_refused(procs, ros, client, tmp_path):
+    start_stack(procs, tmp_path, "composed", system="two_joint_svea")
+    wait_for_both_joints(ros, client)
     client.send({"joint_b": -0.15, "joint_a": -0.05})        # not the configured order
     wait_for(lambda: abs(client.position("joint_a") + 0.05) < 0.01 and abs(client.position("joint_b") + 0.15) < 0.01,
              60.0, 0.05, f"joint_a at -0.05 and joint_b at -0.15 (now {client.q})")
@@ -157,10 +162,7 @@ def test_a_default_qos_client_drives_the_coupled_arm_by_joint_name(procs, ros, c
     # the two-link arm of a robot description (coupled links, gravity compensated): the same
     # client, names in its own order, moves both links against gravity and holds them there
     start_stack(procs, tmp_path, "composed", system="planar2_svea")
-    ros.wait_diag(PLANT, lambda d: int(d.get("answers", 0)) > 50, timeout=60.0, what="the loop closed")
-    wait_for(lambda: client.pub.get_subscription_count() >= 1, 30.0, 0.05, "a q_d reader matched")
-    wait_for(lambda: client.position("joint_a") is not None and client.position("joint_b") is not None, 30.0,
-             0.05, "both joints by name")
+    wait_for_both_joints(ros, client)
     client.send({"joint_b": 0.3, "joint_a": 0.4})
     wait_for(lambda: abs(client.position("joint_a") - 0.4) < 0.01 and abs(client.position("joint_b") - 0.3) < 0.01,
              60.0, 0.05, f"joint_a at 0.4 and joint_b at 0.3 (now {client.q})")
