@@ -296,3 +296,36 @@ def test_where_the_command_is_the_sync_each_answer_goes_out_with_the_next_sync(r
     finally:
         dev.close()
         host.shutdown()
+
+
+def test_a_host_stall_is_not_taken_for_a_lost_heartbeat():
+    """The heartbeat (dlr_bench: 300 ms) is missing only for time the host watched: after the
+    host itself stalled for a second (a starved process), the joint's heartbeat has the whole
+    timeout again before it counts as lost; a joint that then stays quiet is still caught."""
+    t = [0.0]
+    bus = can.Bus(interface="virtual", channel="hb-stall")
+    try:
+        jb = JointBus(bus, PROFILE, clock=lambda: t[0])
+        for _ in range(25):                       # 100 ms of 4 ms cycles, heartbeat at 0
+            t[0] += 0.004
+            jb.open_cycle()
+        assert jb.silent() == ""
+        t[0] += 1.0                               # the host stalls for a second
+        jb.open_cycle()
+        assert jb.silent() == ""                  # it has not watched the joint meanwhile
+        while t[0] < 1.40:
+            t[0] += 0.004
+            jb.open_cycle()
+        assert jb.silent().startswith("no heartbeat for 1"), jb.silent()   # 300 ms watched: lost
+        # a host that keeps cycling catches a missing heartbeat after the timeout itself
+        t[0] = 0.0
+        jb = JointBus(bus, PROFILE, clock=lambda: t[0])
+        while t[0] < 0.296:
+            t[0] += 0.004
+            jb.open_cycle()
+            assert jb.silent() == "", t[0]
+        t[0] += 0.008
+        jb.open_cycle()
+        assert jb.silent().startswith("no heartbeat for 30")
+    finally:
+        bus.shutdown()

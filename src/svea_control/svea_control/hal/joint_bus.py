@@ -15,7 +15,10 @@ whose sender flags itself error passive (ESI) are counted.  Enabling runs the
 profile's handshake steps one cycle at a time (:class:`Handshake`).
 
 The joint is silent when no complete state arrived for ``silent_cycles`` cycles, or
-no heartbeat for the profile's ``heartbeat_timeout_ms``.
+no heartbeat for the profile's ``heartbeat_timeout_ms`` while the host was watching: after
+the host itself stalled (no cycle for more than half that timeout, e.g. a starved process),
+the heartbeat has the whole timeout again, so that the host's stall is not taken for the
+joint's death (the command watchdog is what answers a stalled host).
 """
 
 from __future__ import annotations
@@ -159,6 +162,9 @@ class JointBus:
         self.silent_cycles = silent_cycles
         self.missed_in_row = 0
         self.last_heartbeat = clock()
+        # the host's own watch: a heartbeat counts as missing only for time the host was
+        # looking (a host that stalled longer than half the timeout starts watching anew)
+        self._watching_since = self._last_look = self.last_heartbeat
         self.bus_state = BusState.ACTIVE
         self.last_raw: dict[str, int] = {}
         #: several joints on the bus (:class:`~.arm_bus.ArmBus`): takes the profile's shared
@@ -238,6 +244,10 @@ class JointBus:
         before the shared sync goes out, so that no joint takes its new state as a late one."""
         # whatever is still queued answered an earlier sync (it came after that cycle's
         # deadline): taken for its status and heartbeats, but never as this cycle's state
+        now = self.clock()
+        if (now - self._last_look) * 1000.0 > 0.5 * self.profile.heartbeat_timeout_ms:
+            self._watching_since = now
+        self._last_look = now
         if drain:
             before = len(self._cycle.got)
             self.drain()
@@ -363,8 +373,9 @@ class JointBus:
         if self.missed_in_row >= self.silent_cycles:
             return f"no complete state for {self.missed_in_row} cycles"
         hb = self.profile.heartbeat_timeout_ms
-        if hb > 0 and (self.clock() - self.last_heartbeat) * 1000.0 > hb:
-            return f"no heartbeat for {(self.clock() - self.last_heartbeat) * 1000.0:.0f} ms (limit {hb:g} ms)"
+        now = self.clock()
+        if hb > 0 and (now - max(self.last_heartbeat, self._watching_since)) * 1000.0 > hb:
+            return f"no heartbeat for {(now - self.last_heartbeat) * 1000.0:.0f} ms (limit {hb:g} ms)"
         if self.bus_state == BusState.BUS_OFF:
             return "bus-off"
         return ""
