@@ -287,10 +287,18 @@ def test_info_and_recover_take_a_bag_directory(tmp_path, capsys) -> None:
     src = killed_copy(w, tmp_path / "src")
     w.close()
     before = {p.name: p.read_bytes() for p in src.iterdir()}
+    capsys.readouterr()
     assert mcap_main(["recover", str(src), "-o", str(tmp_path / "fixed")]) == 0
     assert {p.name: p.read_bytes() for p in src.iterdir()} == before      # the input is left as it is
     fixed = sorted((tmp_path / "fixed").glob("*.mcap"), key=lambda p: int(p.stem.rsplit("_", 1)[1]))
-    assert [p.name for p in fixed] == [f"fixed_{k}.mcap" for k in range(len(before) - 1)]
+    # every part, renamed; the newest one only if any of it had reached the file (a part
+    # opened by a rotation just before the kill may still be wholly in the writer's buffer,
+    # and then the report says it was left out)
+    parts = sorted((p for p in src.glob("live_*.mcap")), key=lambda p: int(p.stem.rsplit("_", 1)[1]))
+    left_out = [ln for ln in capsys.readouterr().out.splitlines() if "left out" in ln]
+    newest = parts[-1].name
+    assert left_out in ([], [f"  left out {newest}: nothing recoverable (kept as {newest}.truncated)"]), left_out
+    assert [p.name for p in fixed] == [f"fixed_{k}.mcap" for k in range(len(parts) - len(left_out))]
     v = assert_one_bag(tmp_path / "fixed", fixed)
     assert mcap_main(["recover", str(src), "-o", str(tmp_path / "fixed")]) == 2    # never over a bag
     capsys.readouterr()
